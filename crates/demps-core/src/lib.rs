@@ -1,0 +1,27 @@
+//! demps-core: the numerics of demps, an incompressible MPS fluid solver
+//! (Koshizuka & Oka 1996) that couples with DEM solids (Gotoh et al. 2003).
+//!
+//! Everything is generic over the dimension `D` (2 or 3): one source, two
+//! instantiations. No Python here; the bindings live in `demps-py`.
+//!
+//! Layout: [`neighbour`] (cell grid, neighbour list) · [`mps`] (weight,
+//! operators, surface test, PPE) · [`linalg`] (CSR, preconditioners, PCG)
+//! · [`scheme`] (which pieces a run uses) · [`solver`] (the time step).
+
+pub mod error;
+pub mod linalg;
+pub mod mps;
+pub mod neighbour;
+pub mod parallel;
+pub mod params;
+pub mod particles;
+pub mod scheme;
+pub mod solver;
+pub mod vector;
+
+pub use error::{Error, Result};
+pub use params::{Params, PpeParams, Preconditioner, TimeParams};
+pub use particles::{Kind, Particles};
+pub use scheme::Scheme;
+pub use solver::{Simulation, StepStats};
+pub use vector::Vector;

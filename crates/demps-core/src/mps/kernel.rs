@@ -1,0 +1,72 @@
+//! The MPS weight function and the reference values n0 and λ.
+
+/// w(r) = re/r − 1 for 0 < r < re, else 0 (Koshizuka & Oka 1996, paper
+/// eq. 9). Singular at r = 0, which keeps particles apart.
+#[inline]
+pub fn weight(r: f64, re: f64) -> f64 {
+    if r < re && r > 0.0 {
+        re / r - 1.0
+    } else {
+        0.0
+    }
+}
+
+/// Reference values of a particle with a full neighbourhood on the initial
+/// square (2D) or cubic (3D) lattice of spacing l0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LatticeReference {
+    /// n0 = Σ_j w(|r_ij|), dimensionless (w depends on r/re only).
+    pub n0: f64,
+    /// λ = Σ_j w r² / Σ_j w [m²], the Laplacian's variance correction.
+    pub lambda: f64,
+}
+
+impl LatticeReference {
+    /// n0 and λ for radius `re` [m] on a lattice of spacing `l0` [m].
+    pub fn compute<const D: usize>(l0: f64, re: f64) -> Self {
+        let m = (re / l0).ceil() as i64 + 1;
+        let side = (2 * m + 1) as usize;
+        let (mut sw, mut swr2) = (0.0, 0.0);
+        for code in 0..side.pow(D as u32) {
+            let mut rest = code;
+            let mut r2 = 0.0;
+            for _ in 0..D {
+                let k = (rest % side) as i64 - m;
+                rest /= side;
+                r2 += (k as f64 * l0).powi(2);
+            }
+            let w = weight(r2.sqrt(), re);
+            sw += w;
+            swr2 += w * r2;
+        }
+        LatticeReference { n0: sw, lambda: swr2 / sw }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weight_vanishes_at_and_beyond_re() {
+        assert_eq!(weight(2.1, 2.1), 0.0);
+        assert_eq!(weight(3.0, 2.1), 0.0);
+        assert!((weight(1.0, 2.1) - 1.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn reference_values_match_hand_count() {
+        // re = 2.1 l0 in 2D: 4 neighbours at 1, 4 at √2, 4 at 2.
+        let r = LatticeReference::compute::<2>(1.0, 2.1);
+        let expect = 4.0 * 1.1 + 4.0 * (2.1 / 2f64.sqrt() - 1.0) + 4.0 * 0.05;
+        assert!((r.n0 - expect).abs() < 1e-12, "{}", r.n0);
+        // λ scales with l0², n0 does not.
+        let r2 = LatticeReference::compute::<2>(0.01, 0.021);
+        assert!((r2.n0 - r.n0).abs() < 1e-9);
+        assert!((r2.lambda / r.lambda - 1e-4).abs() < 1e-12);
+        // 3D, re = 2.1: 6 at 1, 12 at √2, 8 at √3, 6 at 2.
+        let r3 = LatticeReference::compute::<3>(1.0, 2.1);
+        let e3 = 6.0 * 1.1 + 12.0 * (2.1 / 2f64.sqrt() - 1.0) + 8.0 * (2.1 / 3f64.sqrt() - 1.0) + 6.0 * 0.05;
+        assert!((r3.n0 - e3).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,20 @@
+//! The MPS method (Koshizuka & Oka 1996; Gotoh et al. 2003 eqs 9–13), one
+//! module per piece so that a reader finds each equation by name.
+//!
+//! | piece | equation | module |
+//! |---|---|---|
+//! | weight w(r) = re/r − 1 | eq. (9) | [`kernel`] |
+//! | n0, λ from a full lattice | eq. (10), (11) | [`kernel`] |
+//! | number density n_i = Σ w_ij | eq. (9) | [`operators::number_density`] |
+//! | gradient ⟨∇p⟩_i | eq. (10) | [`operators::pressure_gradient`] |
+//! | Laplacian ⟨∇²u⟩_i (viscosity) | eq. (11) | [`operators::viscous_acceleration`] |
+//! | free surface n* < β n0 | eq. (13) | [`surface`] |
+//! | PPE source and matrix | eq. (12) | [`source`], [`ppe`] |
+//! | particle collision | Koshizuka et al. 1998 | [`collision`] |
+
+pub mod collision;
+pub mod kernel;
+pub mod operators;
+pub mod ppe;
+pub mod source;
+pub mod surface;

@@ -1,0 +1,148 @@
+//! Assembly of the pressure Poisson equation (paper eq. 12) as a symmetric
+//! positive definite sparse system.
+//!
+//! For every particle i that carries pressure and is not on the free
+//! surface (an unknown):
+//!
+//!   Σ_j (a/ρ_ij) w_ij (p_i − p_j) + α p_i/Δt² = s_i,   a = 2d/(λ n0),
+//!
+//! which is −(1/ρ)⟨∇²p⟩_i written so that the matrix is symmetric (ρ_ij is
+//! a symmetric pair density) with positive diagonal and non-positive
+//! off-diagonals. Free-surface neighbours (p = 0) drop out of the
+//! off-diagonals but keep their term on the diagonal, which makes the
+//! matrix diagonally dominant and hence positive definite.
+
+use super::kernel::weight;
+use crate::linalg::CsrMatrix;
+use crate::neighbour::NeighbourList;
+use crate::parallel::{prefix_sum, DisjointSlice};
+use crate::particles::Kind;
+use crate::vector::Vector;
+use rayon::prelude::*;
+
+const NONE: u32 = u32::MAX;
+
+/// The assembled system and the particle ↔ row maps, reused every step.
+#[derive(Default)]
+pub struct PressureSystem {
+    /// Row of each particle, or NONE (dummy or free surface).
+    pub row_of: Vec<u32>,
+    /// Particle of each row.
+    pub particle_of: Vec<u32>,
+    pub matrix: CsrMatrix,
+    pub rhs: Vec<f64>,
+    /// Solution (pressure of the unknowns), warm-started from the last step.
+    pub x: Vec<f64>,
+    counts: Vec<usize>,
+}
+
+/// Symmetric pair density ρ_ij used in the PPE (arithmetic mean).
+#[inline]
+pub fn pair_density(rho_i: f64, rho_j: f64) -> f64 {
+    0.5 * (rho_i + rho_j)
+}
+
+/// Everything the assembly reads, borrowed from the step.
+pub struct PpeInput<'a, const D: usize> {
+    pub pos: &'a [Vector<D>],
+    pub kind: &'a [Kind],
+    pub density: &'a [f64],
+    pub free_surface: &'a [bool],
+    pub nl: &'a NeighbourList<D>,
+    /// Laplacian radius [m].
+    pub re: f64,
+    /// a = 2d/(λ n0) of the Laplacian.
+    pub coeff: f64,
+    /// α/Δt² (artificial compressibility; 0 for incompressible).
+    pub compressibility_diag: f64,
+}
+
+impl PressureSystem {
+    /// Number the unknowns, assemble A, and fill `rhs` with `source(i)`.
+    /// The initial guess `x` is the previous pressure of each particle.
+    pub fn assemble<const D: usize>(&mut self, inp: &PpeInput<D>, previous_p: &[f64], source: impl Fn(usize) -> f64 + Sync) {
+        let n = inp.pos.len();
+        self.row_of.resize(n, NONE);
+        self.particle_of.clear();
+        for i in 0..n {
+            if inp.kind[i].has_pressure() && !inp.free_surface[i] {
+                self.row_of[i] = self.particle_of.len() as u32;
+                self.particle_of.push(i as u32);
+            } else {
+                self.row_of[i] = NONE;
+            }
+        }
+        let rows = self.particle_of.len();
+        let (row_of, particle_of) = (&self.row_of, &self.particle_of);
+        let re2 = inp.re * inp.re;
+        // Pass 1: entries per row (unknown neighbours within re, + diagonal).
+        self.counts.resize(rows, 0);
+        self.counts.par_iter_mut().enumerate().for_each(|(r, c)| {
+            let i = particle_of[r] as usize;
+            *c = 1 + inp
+                .nl
+                .of(i)
+                .iter()
+                .filter(|&&j| row_of[j as usize] != NONE && (inp.pos[j as usize] - inp.pos[i]).norm_squared() < re2)
+                .count();
+        });
+        let m = &mut self.matrix;
+        m.n = rows;
+        prefix_sum(&self.counts, &mut m.row_ptr);
+        let nnz = m.row_ptr[rows];
+        m.col.resize(nnz, 0);
+        m.val.resize(nnz, 0.0);
+        // Pass 2: fill. Neighbour lists are sorted, and rows are numbered in
+        // particle order, so columns come out sorted once the diagonal is
+        // put in its place.
+        let cols = DisjointSlice::new(&mut m.col);
+        let vals = DisjointSlice::new(&mut m.val);
+        let row_ptr = &m.row_ptr;
+        (0..rows).into_par_iter().for_each(|r| {
+            let i = particle_of[r] as usize;
+            // SAFETY: row r owns row_ptr[r]..row_ptr[r+1].
+            let (c, v) = unsafe { (cols.range(row_ptr[r], row_ptr[r + 1]), vals.range(row_ptr[r], row_ptr[r + 1])) };
+            let mut diag = inp.compressibility_diag;
+            let mut k = 0;
+            let mut diag_slot = usize::MAX;
+            for &j in inp.nl.of(i) {
+                let j = j as usize;
+                if !inp.kind[j].has_pressure() {
+                    continue;
+                }
+                let w = weight((inp.pos[j] - inp.pos[i]).norm(), inp.re);
+                if w == 0.0 {
+                    continue;
+                }
+                let a = inp.coeff * w / pair_density(inp.density[i], inp.density[j]);
+                diag += a;
+                if row_of[j] != NONE {
+                    if diag_slot == usize::MAX && row_of[j] as usize > r {
+                        diag_slot = k;
+                        k += 1;
+                    }
+                    c[k] = row_of[j];
+                    v[k] = -a;
+                    k += 1;
+                }
+            }
+            if diag_slot == usize::MAX {
+                diag_slot = k;
+            }
+            c[diag_slot] = r as u32;
+            v[diag_slot] = diag;
+        });
+        self.rhs.resize(rows, 0.0);
+        self.rhs.par_iter_mut().enumerate().for_each(|(r, b)| *b = source(particle_of[r] as usize));
+        self.x.resize(rows, 0.0);
+        self.x.par_iter_mut().enumerate().for_each(|(r, x)| *x = previous_p[particle_of[r] as usize]);
+    }
+
+    /// Scatter the solution back: unknowns get x, everything else p = 0.
+    pub fn scatter(&self, pressure: &mut [f64]) {
+        let (row_of, x) = (&self.row_of, &self.x);
+        pressure.par_iter_mut().enumerate().for_each(|(i, p)| {
+            *p = if row_of[i] != NONE { x[row_of[i] as usize] } else { 0.0 };
+        });
+    }
+}

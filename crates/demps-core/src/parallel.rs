@@ -1,0 +1,79 @@
+//! Small parallel helpers: disjoint writes into a shared slice and
+//! reductions whose result does not depend on the number of threads.
+
+use rayon::prelude::*;
+
+/// Fixed chunk length of deterministic reductions. The partial sums are
+/// always formed over the same chunks and added in the same order, so the
+/// result is bit-identical for 1, 2 or 64 threads.
+pub const REDUCE_CHUNK: usize = 2048;
+
+/// A slice that several threads write to at provably disjoint indices
+/// (e.g. CSR rows whose offsets come from a prefix sum).
+#[derive(Clone, Copy)]
+pub struct DisjointSlice<T> {
+    ptr: *mut T,
+    len: usize,
+}
+unsafe impl<T: Send> Send for DisjointSlice<T> {}
+unsafe impl<T: Send> Sync for DisjointSlice<T> {}
+
+impl<T> DisjointSlice<T> {
+    pub fn new(s: &mut [T]) -> Self {
+        Self { ptr: s.as_mut_ptr(), len: s.len() }
+    }
+    /// # Safety
+    /// No two threads may access overlapping ranges at the same time.
+    #[inline]
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn range(&self, start: usize, end: usize) -> &mut [T] {
+        assert!(start <= end && end <= self.len);
+        std::slice::from_raw_parts_mut(self.ptr.add(start), end - start)
+    }
+}
+
+/// Deterministic parallel sum of `f(i)` for i in 0..n.
+pub fn det_sum<F>(n: usize, partials: &mut Vec<f64>, f: F) -> f64
+where
+    F: Fn(usize) -> f64 + Sync,
+{
+    (0..n.div_ceil(REDUCE_CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let end = ((c + 1) * REDUCE_CHUNK).min(n);
+            let mut s = 0.0;
+            for i in c * REDUCE_CHUNK..end {
+                s += f(i);
+            }
+            s
+        })
+        .collect_into_vec(partials);
+    partials.iter().sum()
+}
+
+/// Exclusive prefix sum of `counts` into `offsets` (length n + 1).
+pub fn prefix_sum(counts: &[usize], offsets: &mut Vec<usize>) {
+    offsets.clear();
+    offsets.reserve(counts.len() + 1);
+    let mut acc = 0;
+    offsets.push(0);
+    for &c in counts {
+        acc += c;
+        offsets.push(acc);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn det_sum_is_thread_independent() {
+        let f = |i: usize| ((i as f64) * 0.37).sin() * 1e3;
+        let mut p = Vec::new();
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let four = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
+        let a = one.install(|| det_sum(100_003, &mut p, f));
+        let b = four.install(|| det_sum(100_003, &mut p, f));
+        assert_eq!(a.to_bits(), b.to_bits());
+    }
+}

@@ -1,0 +1,73 @@
+//! Structure-of-arrays particle storage.
+//!
+//! One flat array per field, so kernels stream through memory and a later
+//! GPU or MPI backend can move fields independently. `id` keeps each
+//! particle's original index: storage may be reordered (cell order) while
+//! users always see the order they created.
+
+use crate::vector::Vector;
+
+/// What a particle is. Stored as `u8` to keep arrays small.
+#[repr(u8)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// Moves; takes part in every operator and the PPE.
+    Fluid = 0,
+    /// Fixed; solves the PPE (gives the wall its pressure) but does not move.
+    Wall = 1,
+    /// Fixed; only counted in the number density, so that wall particles
+    /// near the boundary see a full neighbourhood (Koshizuka & Oka 1996).
+    Dummy = 2,
+}
+
+impl Kind {
+    pub fn from_u8(k: u8) -> Option<Kind> {
+        match k {
+            0 => Some(Kind::Fluid),
+            1 => Some(Kind::Wall),
+            2 => Some(Kind::Dummy),
+            _ => None,
+        }
+    }
+    /// Takes part in the pressure solve and pressure gradient.
+    #[inline]
+    pub fn has_pressure(self) -> bool {
+        self != Kind::Dummy
+    }
+    #[inline]
+    pub fn moves(self) -> bool {
+        self == Kind::Fluid
+    }
+}
+
+/// The particle state: everything the next step depends on, and nothing else.
+#[derive(Clone, Debug, Default)]
+pub struct Particles<const D: usize> {
+    pub pos: Vec<Vector<D>>,
+    pub vel: Vec<Vector<D>>,
+    pub kind: Vec<Kind>,
+    /// Density ρ_i [kg/m³] (per particle so that phases can differ).
+    pub density: Vec<f64>,
+    /// Kinematic viscosity ν_i [m²/s].
+    pub viscosity: Vec<f64>,
+    /// Pressure [Pa] of the last step (warm start of the next PPE solve).
+    pub pressure: Vec<f64>,
+    /// Particle number density n_i of the last step (at r*).
+    pub number_density: Vec<f64>,
+    /// Free-surface flag of the last step (Dirichlet p = 0).
+    pub free_surface: Vec<bool>,
+    /// Original index of each stored particle.
+    pub id: Vec<u32>,
+}
+
+impl<const D: usize> Particles<D> {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+    pub fn count(&self, k: Kind) -> usize {
+        self.kind.iter().filter(|&&x| x == k).count()
+    }
+}

@@ -1,0 +1,342 @@
+//! The MPS time step (Koshizuka & Oka 1996; Gotoh et al. 2003, section 2):
+//!
+//! 1. explicit stage: viscosity + gravity → u*, r*            (eqs 1, 11)
+//! 2. particle collisions on u*, r*
+//! 3. n* and free-surface flags                               (eqs 9, 13)
+//! 4. pressure Poisson equation, solved by PCG                (eq. 12)
+//! 5. pressure correction u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ (eq. 10)
+//!
+//! [`Simulation::step`] is a function of the particle state and the
+//! parameters alone: the workspace only holds buffers, so a restarted run
+//! repeats an uninterrupted one bit for bit.
+
+use crate::error::{input_err, Error, Result};
+use crate::linalg::{Ic0, Jacobi, Pcg, Preconditioner, SolveStats};
+use crate::mps::collision::collision_impulses;
+use crate::mps::kernel::LatticeReference;
+use crate::mps::operators::{number_density, pressure_gradient, viscous_acceleration};
+use crate::mps::ppe::{PpeInput, PressureSystem};
+use crate::mps::source::number_density_source;
+use crate::mps::surface::flag_by_number_density;
+use crate::neighbour::NeighbourList;
+use crate::parallel::det_sum;
+use crate::params::{Params, Preconditioner as PrecondKind};
+use crate::particles::{Kind, Particles};
+use crate::scheme::{Gradient, SourceTerm, SurfaceTest};
+use crate::vector::Vector;
+use rayon::prelude::*;
+
+/// What one step did, for diagnostics and progress output.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepStats {
+    /// Time at the end of the step [s].
+    pub time: f64,
+    pub dt: f64,
+    /// Δt max|u| / l0 at the end of the step.
+    pub courant: f64,
+    pub max_speed: f64,
+    pub ppe: SolveStats,
+    pub n_free_surface: usize,
+    /// The neighbour list had to be rebuilt at r* (skin exceeded).
+    pub rebuilt_at_prediction: bool,
+}
+
+/// Scratch buffers of the step: sized once, reused, never part of the state.
+#[derive(Default)]
+struct Workspace<const D: usize> {
+    nl: NeighbourList<D>,
+    pos_old: Vec<Vector<D>>,
+    acc: Vec<Vector<D>>,
+    system: PressureSystem,
+    pcg: Pcg,
+    jacobi: Jacobi,
+    ic0: Ic0,
+    partials: Vec<f64>,
+}
+
+pub struct Simulation<const D: usize> {
+    pub particles: Particles<D>,
+    pub params: Params<D>,
+    /// Reference values for the number-density/gradient radius.
+    pub reference: LatticeReference,
+    /// Reference values for the Laplacian radius.
+    pub reference_laplacian: LatticeReference,
+    pub time: f64,
+    pub step_count: u64,
+    /// Time step of the next step.
+    pub dt: f64,
+    pub last: StepStats,
+    ws: Workspace<D>,
+}
+
+impl<const D: usize> Simulation<D> {
+    pub fn new(mut particles: Particles<D>, params: Params<D>) -> Result<Self> {
+        params.validate()?;
+        let n = particles.len();
+        for (name, len) in [
+            ("velocities", particles.vel.len()),
+            ("kind", particles.kind.len()),
+            ("density", particles.density.len()),
+            ("viscosity", particles.viscosity.len()),
+        ] {
+            if len != n {
+                return input_err(name, format!("has {len} entries, positions has {n}"));
+            }
+        }
+        if n == 0 {
+            return input_err("positions", "no particles");
+        }
+        for i in 0..n {
+            if !particles.pos[i].is_finite() || !particles.vel[i].is_finite() {
+                return input_err("positions", format!("particle {i} has a non-finite position or velocity"));
+            }
+            if !(particles.density[i] > 0.0 && particles.density[i].is_finite()) {
+                return input_err("density", format!("particle {i}: {} must be > 0", particles.density[i]));
+            }
+            if !(particles.viscosity[i] >= 0.0 && particles.viscosity[i].is_finite()) {
+                return input_err("viscosity", format!("particle {i}: {} must be >= 0", particles.viscosity[i]));
+            }
+            if outside(&particles.pos[i], &params) {
+                return input_err("positions", format!("particle {i} at {:?} is outside the domain", particles.pos[i].0));
+            }
+        }
+        particles.pressure.resize(n, 0.0);
+        particles.number_density.resize(n, 0.0);
+        particles.free_surface.resize(n, false);
+        if particles.id.len() != n {
+            particles.id = (0..n as u32).collect();
+        }
+        let s = &params.scheme;
+        let reference = LatticeReference::compute::<D>(params.l0, s.re_number_density * params.l0);
+        let reference_laplacian = LatticeReference::compute::<D>(params.l0, s.re_laplacian * params.l0);
+        let dt = params.time.dt;
+        let mut sim = Simulation { particles, params, reference, reference_laplacian, time: 0.0, step_count: 0, dt, last: StepStats::default(), ws: Workspace::default() };
+        sim.initial_number_density();
+        Ok(sim)
+    }
+
+    /// n and surface flags of the initial state, so that frame 0 shows them.
+    fn initial_number_density(&mut self) {
+        self.rebuild_neighbours();
+        let p = &mut self.particles;
+        let re = self.params.scheme.re_number_density * self.params.l0;
+        number_density(&p.pos, &self.ws.nl, re, &mut p.number_density);
+        flag_by_number_density(&p.kind, &p.number_density, self.params.scheme.surface_beta, self.reference.n0, &mut p.free_surface);
+    }
+
+    fn rebuild_neighbours(&mut self) {
+        let pad = Vector([self.params.l0; D]);
+        let cutoff = self.params.max_radius() + self.params.neighbour_skin * self.params.l0;
+        self.ws.nl.build(&self.particles.pos, self.params.domain_min - pad, self.params.domain_max + pad, cutoff);
+    }
+
+    /// Advance by one step of size `self.dt`.
+    pub fn step(&mut self) -> Result<StepStats> {
+        let dt = self.dt;
+        self.step_with(dt)
+    }
+
+    /// Step until `t_end` (the last step shortened to land on it) or until
+    /// `max_wall` seconds have passed. Returns the number of steps taken.
+    pub fn advance(&mut self, t_end: f64, max_wall: Option<f64>, mut on_step: impl FnMut(&StepStats)) -> Result<u64> {
+        let start = std::time::Instant::now();
+        let mut steps = 0;
+        while t_end - self.time > 1e-9 * self.dt {
+            let dt = self.dt.min(t_end - self.time);
+            let s = self.step_with(dt)?;
+            on_step(&s);
+            steps += 1;
+            if let Some(w) = max_wall {
+                if start.elapsed().as_secs_f64() > w {
+                    break;
+                }
+            }
+        }
+        Ok(steps)
+    }
+
+    fn step_with(&mut self, dt: f64) -> Result<StepStats> {
+        let l0 = self.params.l0;
+        let d = D as f64;
+        let scheme = self.params.scheme.clone();
+        let re_n = scheme.re_number_density * l0;
+        let re_l = scheme.re_laplacian * l0;
+        let (n0, n0_l, lambda) = (self.reference.n0, self.reference_laplacian.n0, self.reference_laplacian.lambda);
+        let lap_coeff = 2.0 * d / (lambda * n0_l);
+        let g = self.params.gravity;
+        let mut stats = StepStats { dt, ..Default::default() };
+
+        // 1. Explicit stage at r^n.
+        self.rebuild_neighbours();
+        {
+            let p = &mut self.particles;
+            let ws = &mut self.ws;
+            ws.acc.resize(p.len(), Vector::zero());
+            viscous_acceleration(&p.pos, &p.vel, &p.kind, &p.density, &p.viscosity, &ws.nl, re_l, lap_coeff, &mut ws.acc);
+            ws.pos_old.clear();
+            ws.pos_old.extend_from_slice(&p.pos);
+            let acc = &ws.acc;
+            p.vel.par_iter_mut().zip(p.pos.par_iter_mut()).enumerate().for_each(|(i, (u, r))| {
+                if p.kind[i].moves() {
+                    *u += (acc[i] + g) * dt;
+                    *r += *u * dt;
+                }
+            });
+        }
+        // The list holds pairs within re + skin at r^n; if any particle moved
+        // more than half the skin, pairs within re at r* could be missing.
+        let half_skin2 = (0.5 * self.params.neighbour_skin * l0).powi(2);
+        let moved_too_far = {
+            let (p, old) = (&self.particles.pos, &self.ws.pos_old);
+            p.par_iter().zip(old.par_iter()).any(|(a, b)| (*a - *b).norm_squared() > half_skin2)
+        };
+        if moved_too_far {
+            self.rebuild_neighbours();
+            stats.rebuilt_at_prediction = true;
+        }
+
+        let p = &mut self.particles;
+        let ws = &mut self.ws;
+        // 2. Collisions (Koshizuka et al. 1998).
+        collision_impulses(&p.pos, &p.vel, &p.kind, &p.density, &ws.nl, scheme.collision_distance * l0, scheme.collision_restitution, &mut ws.acc);
+        {
+            let du = &ws.acc;
+            p.vel.par_iter_mut().zip(p.pos.par_iter_mut()).enumerate().for_each(|(i, (u, r))| {
+                *u += du[i];
+                *r += du[i] * dt;
+            });
+        }
+
+        // 3. n* and the free surface.
+        number_density(&p.pos, &ws.nl, re_n, &mut p.number_density);
+        match scheme.surface {
+            SurfaceTest::NumberDensity => flag_by_number_density(&p.kind, &p.number_density, scheme.surface_beta, n0, &mut p.free_surface),
+        }
+        stats.n_free_surface = p.free_surface.iter().filter(|&&s| s).count();
+
+        // 4. Pressure Poisson equation.
+        let inp = PpeInput {
+            pos: &p.pos,
+            kind: &p.kind,
+            density: &p.density,
+            free_surface: &p.free_surface,
+            nl: &ws.nl,
+            re: re_l,
+            coeff: lap_coeff,
+            compressibility_diag: scheme.compressibility / (dt * dt),
+        };
+        let nstar = &p.number_density;
+        match scheme.source {
+            SourceTerm::NumberDensity => ws.system.assemble(&inp, &p.pressure, |i| scheme.source_relaxation * number_density_source(nstar[i], n0, dt)),
+        }
+        let pre: &mut dyn Preconditioner = match self.params.ppe.preconditioner {
+            PrecondKind::Jacobi => &mut ws.jacobi,
+            PrecondKind::Ic0 => &mut ws.ic0,
+        };
+        pre.update(&ws.system.matrix);
+        let sys = &mut ws.system;
+        stats.ppe = ws.pcg.solve(&sys.matrix, &sys.rhs, &mut sys.x, pre, self.params.ppe.tolerance, self.params.ppe.max_iterations);
+        sys.scatter(&mut p.pressure);
+        if scheme.clamp_negative_pressure {
+            p.pressure.par_iter_mut().for_each(|x| *x = x.max(0.0));
+        }
+
+        // 5. Pressure correction.
+        match scheme.gradient {
+            Gradient::MinimumPressure => pressure_gradient(&p.pos, &p.kind, &p.pressure, &ws.nl, re_n, d / n0, &mut ws.acc),
+        }
+        {
+            let grad = &ws.acc;
+            let rho = &p.density;
+            p.vel.par_iter_mut().zip(p.pos.par_iter_mut()).enumerate().for_each(|(i, (u, r))| {
+                let du = grad[i] * (-dt / rho[i]);
+                *u += du;
+                *r += du * dt;
+            });
+        }
+
+        self.time += dt;
+        self.step_count += 1;
+        stats.time = self.time;
+        self.check_state()?;
+        let (vmax, imax) = self.max_speed();
+        stats.max_speed = vmax;
+        stats.courant = vmax * dt / l0;
+        self.last = stats;
+        self.choose_next_dt(&stats, imax)?;
+        Ok(stats)
+    }
+
+    /// Largest fluid speed and the (original) id of the particle.
+    pub fn max_speed(&self) -> (f64, u32) {
+        let p = &self.particles;
+        let (v2, i) = p
+            .vel
+            .par_iter()
+            .enumerate()
+            .filter(|(i, _)| p.kind[*i].moves())
+            .map(|(i, u)| (u.norm_squared(), i))
+            .reduce(|| (0.0, 0), |a, b| if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a });
+        (v2.sqrt(), p.id.get(i).copied().unwrap_or(0))
+    }
+
+    fn check_state(&self) -> Result<()> {
+        let p = &self.particles;
+        let bad = |field: &'static str, i: usize| Error::NonFinite { field, particle: p.id[i], time: self.time, step: self.step_count };
+        if let Some(i) = (0..p.len()).into_par_iter().find_first(|&i| !p.pos[i].is_finite()) {
+            return Err(bad("position", i));
+        }
+        if let Some(i) = (0..p.len()).into_par_iter().find_first(|&i| !p.vel[i].is_finite()) {
+            return Err(bad("velocity", i));
+        }
+        if let Some(i) = (0..p.len()).into_par_iter().find_first(|&i| !p.pressure[i].is_finite()) {
+            return Err(bad("pressure", i));
+        }
+        if let Some(i) = (0..p.len()).into_par_iter().find_first(|&i| outside(&p.pos[i], &self.params)) {
+            return Err(Error::LeftDomain { particle: p.id[i], position: p.pos[i].0.to_vec(), time: self.time, step: self.step_count });
+        }
+        Ok(())
+    }
+
+    /// Courant check (fixed Δt) or Courant/diffusion-limited Δt (adaptive).
+    fn choose_next_dt(&mut self, s: &StepStats, fastest: u32) -> Result<()> {
+        let t = &self.params.time;
+        let l0 = self.params.l0;
+        let courant_err = |c: f64| Error::Courant { courant: c, limit: t.courant_max, max_speed: s.max_speed, particle: fastest, time: self.time, step: self.step_count };
+        if !t.adaptive {
+            if s.courant > t.courant_max {
+                return Err(courant_err(s.courant));
+            }
+            return Ok(());
+        }
+        let nu_max = self.particles.viscosity.iter().cloned().fold(0.0, f64::max);
+        let mut dt = t.dt_max.min(1.2 * self.dt.max(s.dt));
+        if s.max_speed > 0.0 {
+            dt = dt.min(t.courant_max * l0 / s.max_speed);
+        }
+        if nu_max > 0.0 {
+            // Explicit viscosity: Δt ≤ 0.2 l0²/ν.
+            dt = dt.min(0.2 * l0 * l0 / nu_max);
+        }
+        if dt < t.dt_min {
+            return Err(courant_err(s.max_speed * t.dt_min / l0));
+        }
+        self.dt = dt;
+        Ok(())
+    }
+
+    /// Sum over particles of kind `k` of f(i), deterministic.
+    pub fn sum_over(&mut self, k: Kind, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+        let p = &self.particles;
+        det_sum(p.len(), &mut self.ws.partials, |i| if p.kind[i] == k { f(i) } else { 0.0 })
+    }
+
+    /// Number of stored neighbour pairs (memory and speed diagnostics).
+    pub fn neighbour_pairs(&self) -> usize {
+        self.ws.nl.total()
+    }
+}
+
+fn outside<const D: usize>(r: &Vector<D>, p: &Params<D>) -> bool {
+    (0..D).any(|k| !(r[k] >= p.domain_min[k] && r[k] <= p.domain_max[k]))
+}

@@ -1,0 +1,131 @@
+//! Hydrostatic tank, 2D and 3D: the pressure along the depth must follow
+//! ρ g (H − z) and the water must stay at rest (Koshizuka & Oka 1996 test).
+
+use demps_core::*;
+
+/// A tank with `nx` (× `nx` in 3D) columns of water `nz` deep, one wall
+/// layer and enough dummy layers for the Laplacian radius.
+fn tank<const D: usize>(nx: usize, nz: usize, l0: f64) -> (Particles<D>, Params<D>) {
+    let layers = 4usize; // 1 wall + 3 dummy ≥ re = 4 l0 (walls at ±(k+1/2) l0)
+    let lo = -(layers as i64);
+    let mut p = Particles::<D>::default();
+    let top = nz as i64 + 2; // side walls rise above the water
+    let hi_h = nx as i64 + layers as i64;
+    let mut idx = [0i64; D];
+    let ranges: Vec<(i64, i64)> = (0..D).map(|k| if k + 1 == D { (lo, top) } else { (lo, hi_h) }).collect();
+    let mut stack = vec![ranges[0].0; D];
+    loop {
+        for k in 0..D {
+            idx[k] = stack[k];
+        }
+        // Distance (in layers) outside the interior [0, nx) × … × [0, ∞).
+        let mut depth = 0i64;
+        for k in 0..D {
+            let lim = if k + 1 == D { i64::MAX } else { nx as i64 };
+            let out = if idx[k] < 0 { -idx[k] } else if idx[k] >= lim { idx[k] - lim + 1 } else { 0 };
+            depth = depth.max(out);
+        }
+        let mut x = Vector::<D>::zero();
+        for k in 0..D {
+            x[k] = (idx[k] as f64 + 0.5) * l0;
+        }
+        let kind = if depth == 0 {
+            if idx[D - 1] < nz as i64 { Some(Kind::Fluid) } else { None }
+        } else if depth == 1 {
+            Some(Kind::Wall)
+        } else {
+            Some(Kind::Dummy)
+        };
+        if let Some(k) = kind {
+            p.pos.push(x);
+            p.vel.push(Vector::zero());
+            p.kind.push(k);
+            p.density.push(1000.0);
+            p.viscosity.push(1e-6);
+        }
+        // Odometer over the index box.
+        let mut k = 0;
+        loop {
+            stack[k] += 1;
+            if stack[k] < ranges[k].1 {
+                break;
+            }
+            stack[k] = ranges[k].0;
+            k += 1;
+            if k == D {
+                let mut params = Params {
+                    l0,
+                    gravity: Vector::zero(),
+                    scheme: Scheme::paper(),
+                    ppe: PpeParams { preconditioner: Preconditioner::Ic0, tolerance: 1e-8, max_iterations: 2000 },
+                    time: TimeParams { dt: 1e-3, adaptive: false, courant_max: 0.2, dt_min: 1e-6, dt_max: 1e-3 },
+                    domain_min: Vector([lo as f64 * l0; D]),
+                    domain_max: Vector([(hi_h.max(top) + 1) as f64 * l0; D]),
+                    neighbour_skin: 0.5,
+                };
+                params.gravity[D - 1] = -9.81;
+                return (p, params);
+            }
+        }
+    }
+}
+
+/// Run to `t_end`; over the last `window` seconds average the pressure of
+/// fluid particles in depth bins of one l0. Returns (relative L2 error of the
+/// binned mean against ρ g (H − z) over the lower 90 % of the column, largest
+/// time-averaged rms speed, largest displacement from the lattice in l0).
+fn run<const D: usize>(nx: usize, nz: usize, t_end: f64, window: f64) -> (f64, f64, f64) {
+    let l0 = 0.01;
+    let (p, params) = tank::<D>(nx, nz, l0);
+    let start = p.pos.clone();
+    let mut sim = Simulation::new(p, params).unwrap();
+    sim.advance(t_end - window, None, |_| {}).unwrap();
+    let (mut sum, mut cnt) = (vec![0.0; nz], vec![0.0; nz]);
+    let (mut rms, mut samples) = (0.0f64, 0);
+    while sim.time < t_end - 1e-9 {
+        sim.advance(sim.time + 0.01, None, |_| {}).unwrap();
+        let p = &sim.particles;
+        let (mut s2, mut nf) = (0.0, 0.0);
+        for i in 0..p.len() {
+            if p.kind[i] == Kind::Fluid {
+                let b = ((p.pos[i][D - 1] / l0).floor().max(0.0) as usize).min(nz - 1);
+                sum[b] += p.pressure[i];
+                cnt[b] += 1.0;
+                s2 += p.vel[i].norm_squared();
+                nf += 1.0;
+            }
+        }
+        rms = rms.max((s2 / nf).sqrt());
+        samples += 1;
+    }
+    assert!(samples > 0);
+    let h = nz as f64 * l0;
+    let (mut e2, mut r2) = (0.0, 0.0);
+    for b in 0..(nz * 9 / 10) {
+        let z = (b as f64 + 0.5) * l0;
+        let exact = 1000.0 * 9.81 * (h - z);
+        e2 += (sum[b] / cnt[b] - exact).powi(2);
+        r2 += exact * exact;
+    }
+    let p = &sim.particles;
+    let disp = (0..p.len()).filter(|&i| p.kind[i] == Kind::Fluid).map(|i| (p.pos[i] - start[i]).norm() / l0).fold(0.0, f64::max);
+    let err = (e2 / r2).sqrt();
+    println!("D={D}: binned L2 error {err:.4}, rms speed {rms:.4} m/s, max displacement {disp:.2} l0");
+    (err, rms, disp)
+}
+
+#[test]
+fn hydrostatic_2d_pressure_follows_depth() {
+    let (err, rms, _) = run::<2>(20, 20, 3.0, 1.0);
+    assert!(err < 0.05, "binned L2 error {err}");
+    // Standard MPS water is noisy (docs/physics.md); this bounds blow-up.
+    assert!(rms < 0.25, "rms speed {rms}");
+}
+
+#[test]
+fn hydrostatic_3d_pressure_follows_depth() {
+    let (err, rms, _) = run::<3>(6, 10, 1.0, 0.3);
+    assert!(err < 0.1, "binned L2 error {err}");
+    // Standard MPS water is noisy (docs/physics.md); this bounds blow-up.
+    assert!(rms < 0.25, "rms speed {rms}");
+}

@@ -1,0 +1,325 @@
+//! Python bindings of demps-core (module `demps._core`). Thin on purpose:
+//! arrays in and out, parameters from a dict, errors as Python exceptions.
+//! The time loop stays in Rust; Python sees the state between `advance` calls.
+
+use demps_core::{Kind, Params, Particles, PpeParams, Preconditioner, Scheme, Simulation as Sim, StepStats, TimeParams, Vector};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+create_exception!(_core, SimulationError, PyRuntimeError, "A run failed: non-finite values, a particle through a wall, or a Courant violation.");
+
+enum Inner {
+    D2(Sim<2>),
+    D3(Sim<3>),
+}
+
+/// Run `$body` with `$s` bound to the 2D or 3D simulation.
+macro_rules! with_sim {
+    ($self:expr, $s:ident => $body:expr) => {
+        match &$self.inner {
+            Inner::D2($s) => $body,
+            Inner::D3($s) => $body,
+        }
+    };
+    (mut $self:expr, $s:ident => $body:expr) => {
+        match &mut $self.inner {
+            Inner::D2($s) => $body,
+            Inner::D3($s) => $body,
+        }
+    };
+}
+
+const PARAM_KEYS: &[&str] = &[
+    "l0", "re_number_density", "re_laplacian", "surface_beta", "gravity", "dt", "adaptive_dt", "courant_max", "dt_min", "dt_max",
+    "collision_distance", "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations", "compressibility",
+    "source_relaxation", "clamp_negative_pressure", "domain_min", "domain_max", "neighbour_skin", "scheme",
+];
+
+fn get<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<T>> {
+    match d.get_item(key)? {
+        None => Ok(None),
+        Some(v) => v.extract::<T>().map(Some).map_err(|e| {
+            let e: PyErr = e.into();
+            PyValueError::new_err(format!("params.{key}: {e}"))
+        }),
+    }
+}
+
+fn req<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
+    get(d, key)?.ok_or_else(|| PyValueError::new_err(format!("params.{key}: missing")))
+}
+
+fn vector<const D: usize>(d: &Bound<'_, PyDict>, key: &str) -> PyResult<Vector<D>> {
+    let v: Vec<f64> = req(d, key)?;
+    if v.len() != D {
+        return Err(PyValueError::new_err(format!("params.{key}: has {} components, expected {D}", v.len())));
+    }
+    Ok(Vector::from_slice(&v))
+}
+
+fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
+    for k in d.keys() {
+        let k: String = k.extract()?;
+        if !PARAM_KEYS.contains(&k.as_str()) {
+            return Err(PyValueError::new_err(format!("params.{k}: unknown parameter")));
+        }
+    }
+    let name: String = get(d, "scheme")?.unwrap_or_else(|| "paper".into());
+    let mut s = Scheme::by_name(&name).ok_or_else(|| PyValueError::new_err(format!("params.scheme: unknown scheme {name:?}")))?;
+    macro_rules! opt {
+        ($field:expr, $key:literal) => {
+            if let Some(v) = get(d, $key)? {
+                $field = v;
+            }
+        };
+    }
+    opt!(s.re_number_density, "re_number_density");
+    opt!(s.re_laplacian, "re_laplacian");
+    opt!(s.surface_beta, "surface_beta");
+    opt!(s.collision_distance, "collision_distance");
+    opt!(s.collision_restitution, "collision_restitution");
+    opt!(s.compressibility, "compressibility");
+    opt!(s.source_relaxation, "source_relaxation");
+    opt!(s.clamp_negative_pressure, "clamp_negative_pressure");
+    let pre: String = get(d, "preconditioner")?.unwrap_or_else(|| "ic0".into());
+    let dt: f64 = req(d, "dt")?;
+    let p = Params {
+        l0: req(d, "l0")?,
+        gravity: vector::<D>(d, "gravity")?,
+        scheme: s,
+        ppe: PpeParams {
+            preconditioner: Preconditioner::parse(&pre).ok_or_else(|| PyValueError::new_err(format!("params.preconditioner: unknown {pre:?} (ic0 or jacobi)")))?,
+            tolerance: get(d, "ppe_tolerance")?.unwrap_or(1e-8),
+            max_iterations: get(d, "ppe_max_iterations")?.unwrap_or(1000),
+        },
+        time: TimeParams {
+            dt,
+            adaptive: get(d, "adaptive_dt")?.unwrap_or(false),
+            courant_max: get(d, "courant_max")?.unwrap_or(0.2),
+            dt_min: get(d, "dt_min")?.unwrap_or(dt * 1e-3),
+            dt_max: get(d, "dt_max")?.unwrap_or(dt),
+        },
+        domain_min: vector::<D>(d, "domain_min")?,
+        domain_max: vector::<D>(d, "domain_max")?,
+        neighbour_skin: get(d, "neighbour_skin")?.unwrap_or(0.5),
+    };
+    p.validate().map_err(|e| PyValueError::new_err(format!("params.{e}")))?;
+    Ok(p)
+}
+
+fn build<const D: usize>(
+    pos: &PyReadonlyArray2<f64>,
+    vel: &PyReadonlyArray2<f64>,
+    kind: &PyReadonlyArray1<u8>,
+    density: &PyReadonlyArray1<f64>,
+    viscosity: &PyReadonlyArray1<f64>,
+    d: &Bound<'_, PyDict>,
+) -> PyResult<Sim<D>> {
+    let n = pos.as_array().nrows();
+    for (name, a) in [("positions", pos), ("velocities", vel)] {
+        if a.as_array().dim() != (n, D) {
+            return Err(PyValueError::new_err(format!("{name}: shape {:?}, expected ({n}, {D})", a.as_array().dim())));
+        }
+    }
+    for (name, a) in [("kind", kind.as_array().len()), ("density", density.as_array().len()), ("viscosity", viscosity.as_array().len())] {
+        if a != n {
+            return Err(PyValueError::new_err(format!("{name}: {a} entries, positions has {n}")));
+        }
+    }
+    let (pos, vel) = (pos.as_array(), vel.as_array());
+    let mut p = Particles::<D>::default();
+    for i in 0..n {
+        p.pos.push(Vector(std::array::from_fn(|k| pos[[i, k]])));
+        p.vel.push(Vector(std::array::from_fn(|k| vel[[i, k]])));
+    }
+    for (i, &k) in kind.as_array().iter().enumerate() {
+        p.kind.push(Kind::from_u8(k).ok_or_else(|| PyValueError::new_err(format!("kind: particle {i} has kind {k}; 0 fluid, 1 wall, 2 dummy")))?);
+    }
+    p.density = density.as_array().to_vec();
+    p.viscosity = viscosity.as_array().to_vec();
+    Sim::new(p, params::<D>(d)?).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+fn stats_dict<'py>(py: Python<'py>, s: &StepStats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("time", s.time)?;
+    d.set_item("dt", s.dt)?;
+    d.set_item("courant", s.courant)?;
+    d.set_item("max_speed", s.max_speed)?;
+    d.set_item("ppe_iterations", s.ppe.iterations)?;
+    d.set_item("ppe_residual", s.ppe.relative_residual)?;
+    d.set_item("ppe_converged", s.ppe.converged)?;
+    d.set_item("n_free_surface", s.n_free_surface)?;
+    Ok(d)
+}
+
+/// An MPS simulation in 2D or 3D.
+#[pyclass(module = "demps._core")]
+struct Simulation {
+    inner: Inner,
+}
+
+/// Gather a per-particle field into the original particle order.
+fn by_id<T: Copy + Default, const D: usize>(s: &Sim<D>, f: impl Fn(usize) -> T) -> Vec<T> {
+    let mut out = vec![T::default(); s.particles.len()];
+    for (k, &id) in s.particles.id.iter().enumerate() {
+        out[id as usize] = f(k);
+    }
+    out
+}
+
+fn vectors<'py, const D: usize>(py: Python<'py>, s: &Sim<D>, field: &[Vector<D>]) -> Bound<'py, PyArray2<f64>> {
+    let rows = by_id(s, |k| field[k]);
+    let flat: Vec<f64> = rows.iter().flat_map(|v| v.0).collect();
+    PyArray1::from_vec(py, flat).reshape([rows.len(), D]).expect("shape")
+}
+
+#[pymethods]
+impl Simulation {
+    #[new]
+    #[pyo3(signature = (dim, positions, velocities, kind, density, viscosity, params))]
+    fn new(
+        dim: usize,
+        positions: PyReadonlyArray2<f64>,
+        velocities: PyReadonlyArray2<f64>,
+        kind: PyReadonlyArray1<u8>,
+        density: PyReadonlyArray1<f64>,
+        viscosity: PyReadonlyArray1<f64>,
+        params: &Bound<'_, PyDict>,
+    ) -> PyResult<Self> {
+        let inner = match dim {
+            2 => Inner::D2(build::<2>(&positions, &velocities, &kind, &density, &viscosity, params)?),
+            3 => Inner::D3(build::<3>(&positions, &velocities, &kind, &density, &viscosity, params)?),
+            _ => return Err(PyValueError::new_err(format!("dim: {dim}, expected 2 or 3"))),
+        };
+        Ok(Simulation { inner })
+    }
+
+    #[getter]
+    fn dim(&self) -> usize {
+        match self.inner {
+            Inner::D2(_) => 2,
+            Inner::D3(_) => 3,
+        }
+    }
+    #[getter]
+    fn time(&self) -> f64 {
+        with_sim!(self, s => s.time)
+    }
+    #[getter]
+    fn step_count(&self) -> u64 {
+        with_sim!(self, s => s.step_count)
+    }
+    #[getter]
+    fn dt(&self) -> f64 {
+        with_sim!(self, s => s.dt)
+    }
+    #[getter]
+    fn n0(&self) -> f64 {
+        with_sim!(self, s => s.reference.n0)
+    }
+    #[getter]
+    fn n0_laplacian(&self) -> f64 {
+        with_sim!(self, s => s.reference_laplacian.n0)
+    }
+    #[getter]
+    fn lambda_laplacian(&self) -> f64 {
+        with_sim!(self, s => s.reference_laplacian.lambda)
+    }
+    #[getter]
+    fn num_particles(&self) -> usize {
+        with_sim!(self, s => s.particles.len())
+    }
+    /// Neighbour pairs stored in the last neighbour list.
+    #[getter]
+    fn neighbour_pairs(&self) -> usize {
+        with_sim!(self, s => s.neighbour_pairs())
+    }
+
+    /// One step; returns its statistics.
+    fn step<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = py.detach(|| with_sim!(mut self, s => s.step()));
+        let st = r.map_err(|e| SimulationError::new_err(e.to_string()))?;
+        stats_dict(py, &st)
+    }
+
+    /// Step to `t_end` (or until `max_wall_seconds` of wall time); returns a
+    /// summary: steps, ppe_iterations_total/max, wall_seconds, last.
+    #[pyo3(signature = (t_end, max_wall_seconds=None))]
+    fn advance<'py>(&mut self, py: Python<'py>, t_end: f64, max_wall_seconds: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
+        let start = std::time::Instant::now();
+        let (mut total, mut max) = (0usize, 0usize);
+        let r = py.detach(|| {
+            with_sim!(mut self, s => s.advance(t_end, max_wall_seconds, |st| {
+                total += st.ppe.iterations;
+                max = max.max(st.ppe.iterations);
+            }))
+        });
+        let steps = r.map_err(|e| SimulationError::new_err(e.to_string()))?;
+        let d = PyDict::new(py);
+        d.set_item("steps", steps)?;
+        d.set_item("ppe_iterations_total", total)?;
+        d.set_item("ppe_iterations_max", max)?;
+        d.set_item("wall_seconds", start.elapsed().as_secs_f64())?;
+        d.set_item("last", stats_dict(py, &with_sim!(self, s => s.last))?)?;
+        Ok(d)
+    }
+
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        with_sim!(self, s => vectors(py, s, &s.particles.pos))
+    }
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        with_sim!(self, s => vectors(py, s, &s.particles.vel))
+    }
+    fn pressure<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.pressure[k])))
+    }
+    fn number_density<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.number_density[k])))
+    }
+    fn density<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.density[k])))
+    }
+    fn kind<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
+        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.kind[k] as u8)))
+    }
+    fn free_surface<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.free_surface[k])))
+    }
+}
+
+/// Size the global thread pool (once, before the first simulation).
+#[pyfunction]
+fn set_threads(n: usize) -> PyResult<()> {
+    match rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
+        Ok(()) => Ok(()),
+        Err(_) if rayon::current_num_threads() == n => Ok(()),
+        Err(_) => Err(PyValueError::new_err(format!(
+            "threads: the thread pool already runs {} threads; set it once, before the first simulation",
+            rayon::current_num_threads()
+        ))),
+    }
+}
+
+#[pyfunction]
+fn threads() -> usize {
+    rayon::current_num_threads()
+}
+
+#[pyfunction]
+fn version() -> &'static str {
+    env!("CARGO_PKG_VERSION")
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Simulation>()?;
+    m.add_function(wrap_pyfunction!(set_threads, m)?)?;
+    m.add_function(wrap_pyfunction!(threads, m)?)?;
+    m.add_function(wrap_pyfunction!(version, m)?)?;
+    m.add("SimulationError", m.py().get_type::<SimulationError>())?;
+    Ok(())
+}
