@@ -304,6 +304,23 @@ fn set_threads(n: usize) -> PyResult<()> {
     }
 }
 
+/// The preset values of a scheme, so that the Python declarations can be
+/// checked against the core (tests/test_scheme_presets.py).
+#[pyfunction]
+fn scheme_defaults<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    let s = Scheme::by_name(name).ok_or_else(|| PyValueError::new_err(format!("scheme: unknown {name:?}")))?;
+    let d = PyDict::new(py);
+    d.set_item("re_number_density", s.re_number_density)?;
+    d.set_item("re_laplacian", s.re_laplacian)?;
+    d.set_item("surface_beta", s.surface_beta)?;
+    d.set_item("collision_distance", s.collision_distance)?;
+    d.set_item("collision_restitution", s.collision_restitution)?;
+    d.set_item("compressibility", s.compressibility)?;
+    d.set_item("source_relaxation", s.source_relaxation)?;
+    d.set_item("clamp_negative_pressure", s.clamp_negative_pressure)?;
+    Ok(d)
+}
+
 #[pyfunction]
 fn threads() -> usize {
     rayon::current_num_threads()
@@ -319,6 +336,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Simulation>()?;
     m.add_function(wrap_pyfunction!(set_threads, m)?)?;
     m.add_function(wrap_pyfunction!(threads, m)?)?;
+    m.add_function(wrap_pyfunction!(scheme_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     Ok(())

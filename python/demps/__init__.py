@@ -1,0 +1,36 @@
+"""demps: DEM-MPS particle solver for solid-liquid two-phase flow.
+
+The numerics live in the compiled Rust core `demps._core`; this package reads
+case files, builds particle layouts, runs the time loop with progress output
+and writes results. Importing it does not need the compiled core: that is
+loaded when a `Simulation` is built.
+
+    import demps
+    case = demps.load_case("cases/dam_break.toml")
+    sim = demps.Simulation.from_case(case)
+    sim.run(end=0.1)
+    print(sim.diagnostics())
+"""
+
+from importlib import metadata as _metadata
+
+try:
+    __version__ = _metadata.version("demps")
+except _metadata.PackageNotFoundError:  # running from a source tree, not installed
+    __version__ = "0.0.0+unknown"
+
+from .case import Case, CaseError, load_case
+from .native import CoreNotBuiltError
+from .simulation import Simulation
+
+__all__ = ["__version__", "Case", "CaseError", "CoreNotBuiltError", "Simulation",
+           "SimulationError", "load_case"]
+
+
+def __getattr__(name):
+    # _core.SimulationError without importing the core at package import time
+    if name == "SimulationError":
+        from .native import load_core
+
+        return load_core().SimulationError
+    raise AttributeError(f"module 'demps' has no attribute {name!r}")

@@ -1,0 +1,622 @@
+"""Case files: load, validate, resolve defaults.
+
+A case is a TOML file (see `cases/`). Every key is declared in
+`demps.params`; this module checks a parsed file against that table and the
+few rules that involve several keys (geometry fits, Courant limit), and
+returns a `Case` whose values are all resolved.
+
+Every problem raises `CaseError` with a message of the form
+``<file>: <dotted.key> = <value>: <what is wrong>`` so the user can find and
+fix the line without reading code. Checking stops at the first problem.
+
+Conventions (documented here because they change results):
+
+* A block or tank extent must be a whole number of l0 (error otherwise): a
+  block [min, max] holds particles at min + (i + 1/2) l0, so a non-integer
+  width would leave a gap against a wall or another block.
+* The Courant check (fixed dt only) uses u_ref = sqrt(v0^2 + 2 |g| H), the
+  free-fall speed over the fluid height H = max over blocks of (block top -
+  tank floor), plus the largest initial block speed v0.
+* Relative output directories are relative to the working directory.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import sys
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from . import params as P
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = ["CaseError", "Case", "Material", "Tank", "Block", "TimeSettings",
+           "OutputSettings", "load_case"]
+
+_MISSING = object()
+
+#: tolerance, in units of l0, for "whole number of l0" and "inside the tank"
+_LATTICE_TOL = 1e-6
+
+
+class CaseError(ValueError):
+    """An invalid case file. `str(err)` is one line naming file, key and value."""
+
+    def __init__(self, source: str, key: str | None, value: Any = _MISSING,
+                 problem: str = ""):
+        self.source, self.key, self.value, self.problem = source, key, value, problem
+        if key is None:
+            msg = f"{source}: {problem}"
+        elif value is _MISSING:
+            msg = f"{source}: {key} is missing: {problem}"
+        else:
+            msg = f"{source}: {key} = {fmt_value(value)}: {problem}"
+        super().__init__(msg)
+
+
+def fmt_value(v: Any, limit: int = 80) -> str:
+    """Format a value the way it would be written in TOML."""
+    if isinstance(v, bool):
+        s = "true" if v else "false"
+    elif isinstance(v, str):
+        s = '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    elif isinstance(v, float):
+        s = repr(v)
+    elif isinstance(v, (list, tuple)):
+        s = "[" + ", ".join(fmt_value(x, limit) for x in v) + "]"
+    elif isinstance(v, dict):
+        s = "{" + ", ".join(f"{k} = {fmt_value(x, limit)}" for k, x in v.items()) + "}"
+    else:
+        s = repr(v)
+    return s if len(s) <= limit else s[: limit - 3] + "..."
+
+
+# --- resolved case -----------------------------------------------------------
+
+@dataclass(frozen=True)
+class Material:
+    name: str
+    density: float
+    viscosity: float
+
+
+@dataclass(frozen=True)
+class Tank:
+    min: tuple[float, ...]
+    max: tuple[float, ...]
+    wall_layers: int
+    dummy_layers: int
+    open_top: bool
+
+    @property
+    def layers(self) -> int:
+        return self.wall_layers + self.dummy_layers
+
+
+@dataclass(frozen=True)
+class Block:
+    material: str
+    min: tuple[float, ...]
+    max: tuple[float, ...]
+    velocity: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class TimeSettings:
+    end: float
+    dt: float
+    adaptive: bool
+    courant_max: float
+    dt_min: float
+    dt_max: float
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    interval: float
+    fields: tuple[str, ...]
+    directory: str
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validated case with every default resolved."""
+
+    source: str
+    name: str
+    dim: int
+    description: str
+    scheme: dict[str, Any]
+    l0: float
+    gravity: tuple[float, ...]
+    time: TimeSettings
+    output: OutputSettings
+    materials: dict[str, Material]
+    tank: Tank
+    blocks: tuple[Block, ...]
+
+    # -- construction --
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "<dict>") -> "Case":
+        """Validate a parsed case (as from tomllib) and resolve its defaults."""
+        return _Loader(source).load(d)
+
+    def with_overrides(self, *, end: float | None = None,
+                       directory: str | None = None) -> "Case":
+        """The same case with the end time and/or output directory replaced
+        (what `demps run --end/--out` do). `end` is validated like time.end."""
+        case = self
+        if end is not None:
+            end = _Loader(self.source).number(P.lookup("time", "end"), end, "time.end")
+            case = replace(case, time=replace(case.time, end=end))
+        if directory is not None:
+            case = replace(case, output=replace(case.output, directory=str(directory)))
+        return case
+
+    # -- derived quantities --
+    @property
+    def material_names(self) -> list[str]:
+        return list(self.materials)
+
+    @property
+    def fluid_height(self) -> float:
+        """H: highest block top above the tank floor (along the last axis)."""
+        floor = self.tank.min[-1]
+        return max((b.max[-1] - floor for b in self.blocks), default=0.0)
+
+    @property
+    def u_ref(self) -> float:
+        """Reference speed sqrt(v0^2 + 2|g|H) for the Courant check."""
+        g = math.sqrt(sum(x * x for x in self.gravity))
+        v0 = max((math.sqrt(sum(x * x for x in b.velocity)) for b in self.blocks), default=0.0)
+        return math.sqrt(v0 * v0 + 2.0 * g * self.fluid_height)
+
+    @property
+    def max_stable_dt(self) -> float:
+        """Largest dt the Courant check accepts (inf if u_ref = 0)."""
+        u = self.u_ref
+        return math.inf if u == 0.0 else self.time.courant_max * self.l0 / u
+
+    @property
+    def domain(self) -> tuple[list[float], list[float]]:
+        """Box a particle may not leave (the core raises if one does).
+
+        The tank's outer wall box plus 2 l0 on every side; with an open top
+        the box reaches one more tank height above the tank top, room for
+        splashes.
+        """
+        t, l0 = self.tank, self.l0
+        pad = (t.layers + 2) * l0
+        lo = [a - pad for a in t.min]
+        hi = [b + pad for b in t.max]
+        if t.open_top:
+            hi[-1] = t.max[-1] + (t.max[-1] - t.min[-1]) + 2 * l0
+        return lo, hi
+
+    # -- export --
+    def resolved(self) -> dict:
+        """Plain nested dict of every resolved value (valid input to from_dict)."""
+        return {
+            "case": {"name": self.name, "dim": self.dim, "description": self.description},
+            "scheme": dict(self.scheme),
+            "particles": {"l0": self.l0},
+            "physics": {"gravity": list(self.gravity)},
+            "time": {
+                "end": self.time.end, "dt": self.time.dt, "adaptive": self.time.adaptive,
+                "courant_max": self.time.courant_max, "dt_min": self.time.dt_min,
+                "dt_max": self.time.dt_max,
+            },
+            "output": {"interval": self.output.interval, "fields": list(self.output.fields),
+                       "directory": self.output.directory},
+            "materials": {m.name: {"density": m.density, "viscosity": m.viscosity}
+                          for m in self.materials.values()},
+            "geometry": {
+                "tank": {"min": list(self.tank.min), "max": list(self.tank.max),
+                         "wall_layers": self.tank.wall_layers,
+                         "dummy_layers": self.tank.dummy_layers,
+                         "open_top": self.tank.open_top},
+                "block": [{"material": b.material, "min": list(b.min), "max": list(b.max),
+                           "velocity": list(b.velocity)} for b in self.blocks],
+            },
+        }
+
+    def sim_params(self) -> dict:
+        """The `params` dict of `demps._core.Simulation`."""
+        s, t = self.scheme, self.time
+        lo, hi = self.domain
+        return {
+            "l0": self.l0,
+            "re_number_density": s["re_number_density"],
+            "re_laplacian": s["re_laplacian"],
+            "surface_beta": s["surface_beta"],
+            "gravity": list(self.gravity),
+            "dt": t.dt,
+            "adaptive_dt": t.adaptive,
+            "courant_max": t.courant_max,
+            "dt_min": t.dt_min,
+            "dt_max": t.dt_max,
+            "collision_distance": s["collision_distance"],
+            "collision_restitution": s["collision_restitution"],
+            "preconditioner": s["preconditioner"],
+            "ppe_tolerance": s["ppe_tolerance"],
+            "ppe_max_iterations": s["ppe_max_iterations"],
+            "compressibility": s["compressibility"],
+            "source_relaxation": s["source_relaxation"],
+            "clamp_negative_pressure": s["clamp_negative_pressure"],
+            "domain_min": lo,
+            "domain_max": hi,
+        }
+
+
+def load_case(path: str | Path) -> Case:
+    """Read and validate a TOML case file.
+
+    Raises FileNotFoundError if the file does not exist and CaseError for
+    anything wrong inside it (TOML syntax included).
+    """
+    source = str(path)
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"case file not found: {source}")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as e:
+        raise CaseError(source, None, problem=f"TOML syntax error: {e}") from None
+    except UnicodeDecodeError as e:
+        raise CaseError(source, None, problem=f"not a UTF-8 text file ({e.reason})") from None
+    return Case.from_dict(data, source=source)
+
+
+# --- the loader ----------------------------------------------------------------
+
+_TOP_LEVEL = ("case", "scheme", "particles", "physics", "time", "output", "materials",
+              "geometry")
+_GEOMETRY_KEYS = ("tank", "block")
+
+
+class _Loader:
+    """One validation pass; keeps the source name and dim for messages."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.dim = 0
+
+    def error(self, key, value=_MISSING, problem=""):
+        return CaseError(self.source, key, value, problem)
+
+    # -- type checks --
+    def number(self, p: P.Param, v: Any, key: str) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self.error(key, v, f"must be a number ({_unit(p)}), not {_tname(v)}")
+        x = float(v)
+        if not math.isfinite(x):
+            raise self.error(key, v, "must be a finite number")
+        self.check_range(p, x, v, key)
+        return x
+
+    def check_range(self, p: P.Param, x: float, v: Any, key: str) -> None:
+        if p.range is not None and not p.range.contains(x):
+            raise self.error(key, v, f"must be {p.range}")
+
+    def integer(self, p: P.Param, v: Any, key: str) -> int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise self.error(key, v, f"must be an integer, not {_tname(v)}")
+        if p.choices is not None and v not in p.choices:
+            raise self.error(key, v, f"must be one of {_choices(p.choices)}")
+        self.check_range(p, v, v, key)
+        return v
+
+    def coerce(self, p: P.Param, v: Any, key: str) -> Any:
+        if p.keyword is not None and v == p.keyword:
+            return v
+        if p.type == "float":
+            return self.number(p, v, key)
+        if p.type == "int":
+            if p.keyword is not None and isinstance(v, str):
+                raise self.error(key, v, f'must be an integer or "{p.keyword}"')
+            return self.integer(p, v, key)
+        if p.type == "bool":
+            if not isinstance(v, bool):
+                raise self.error(key, v, f"must be true or false, not {_tname(v)}")
+            return v
+        if p.type == "str":
+            if not isinstance(v, str):
+                raise self.error(key, v, f"must be a string, not {_tname(v)}")
+            if p.choices is not None and v not in p.choices:
+                raise self.error(key, v, f"must be one of {_choices(p.choices)}"
+                                 + _did_you_mean(v, p.choices))
+            return v
+        if p.type == "vector":
+            return self.vector(p, v, key)
+        if p.type == "list[str]":
+            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+                raise self.error(key, v, "must be a list of strings")
+            for x in v:
+                if p.choices is not None and x not in p.choices:
+                    raise self.error(key, v, f'"{x}" is not one of {_choices(p.choices)}'
+                                     + _did_you_mean(x, p.choices))
+            return tuple(v)
+        raise AssertionError(p.type)
+
+    def vector(self, p: P.Param, v: Any, key: str) -> tuple[float, ...]:
+        if not isinstance(v, list):
+            raise self.error(key, v, f"must be a list of {self.dim} numbers ({_unit(p)}), "
+                                     f"not {_tname(v)}")
+        if len(v) != self.dim:
+            raise self.error(key, v, f"must have {self.dim} components (case.dim = "
+                                     f"{self.dim}), not {len(v)}")
+        out = []
+        for x in v:
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                raise self.error(key, v, f"components must be finite numbers, not {_tname(x)}")
+            out.append(float(x))
+        return tuple(out)
+
+    # -- sections --
+    def table(self, parent: dict, name: str, key: str, required: bool) -> dict:
+        v = parent.get(name, _MISSING)
+        if v is _MISSING:
+            if required:
+                raise self.error(key, problem=f"required section [{key}] is missing")
+            return {}
+        if not isinstance(v, dict):
+            raise self.error(key, v, f"must be a table [{key}], not {_tname(v)}")
+        return v
+
+    def section(self, raw: dict, section: str, key_prefix: str) -> dict[str, Any]:
+        """Check the keys of one table against `section`'s params; return the
+        given (explicit) values, coerced. Missing required keys raise."""
+        known = {p.name: p for p in P.params_in(section)}
+        for k, v in raw.items():
+            if k not in known:
+                raise self.error(f"{key_prefix}.{k}", v, "unknown key"
+                                 + _suggest(k, section, list(known)))
+        out = {}
+        for name, p in known.items():
+            key = f"{key_prefix}.{name}"
+            if name in raw:
+                out[name] = self.coerce(p, raw[name], key)
+            elif p.required:
+                raise self.error(key, problem=f"required key: {p.doc.rstrip('.')}")
+        return out
+
+    # -- whole case --
+    def load(self, d: dict) -> Case:
+        if not isinstance(d, dict):
+            raise self.error(None, problem=f"a case must be a table, not {_tname(d)}")
+        for k, v in d.items():
+            if k not in _TOP_LEVEL:
+                raise self.error(k, v, "unknown section or key" + _suggest_top(k))
+
+        c = self.section(self.table(d, "case", "case", True), "case", "case")
+        self.dim = c["dim"]
+        name = c["name"] if "name" in c else _default_name(self.source)
+        if not name.strip() or any(ch in name for ch in '/\\:') or name.startswith("."):
+            raise self.error("case.name", name, "must be a plain name (it names the output "
+                                                "directory runs/<name>)")
+        description = c.get("description", "")
+
+        scheme = self.scheme(self.table(d, "scheme", "scheme", False))
+        l0 = self.section(self.table(d, "particles", "particles", True),
+                          "particles", "particles")["l0"]
+        phys = self.section(self.table(d, "physics", "physics", False), "physics", "physics")
+        gravity = phys.get("gravity", tuple([0.0] * (self.dim - 1) + [-9.81]))
+
+        time = self.time(self.table(d, "time", "time", True))
+        out = self.section(self.table(d, "output", "output", False), "output", "output")
+        output = OutputSettings(
+            interval=out.get("interval", time.end / 50.0),
+            fields=out.get("fields", tuple(P.lookup("output", "fields").default)),
+            directory=out.get("directory", f"runs/{name}"),
+        )
+        materials = self.materials(d)
+        geometry = self.table(d, "geometry", "geometry", True)
+        for k, v in geometry.items():
+            if k not in _GEOMETRY_KEYS:
+                raise self.error(f"geometry.{k}", v, "unknown key"
+                                 + _did_you_mean(k, _GEOMETRY_KEYS, "geometry."))
+        tank = self.tank(geometry, l0, scheme)
+        blocks = self.blocks(geometry, l0, tank, materials)
+
+        case = Case(source=self.source, name=name, dim=self.dim, description=description,
+                    scheme=scheme, l0=l0, gravity=gravity, time=time, output=output,
+                    materials=materials, tank=tank, blocks=blocks)
+        self.courant(case)
+        return case
+
+    def scheme(self, raw: dict) -> dict[str, Any]:
+        given = self.section(raw, "scheme", "scheme")
+        name = given.get("name", P.lookup("scheme", "name").default)
+        resolved = {"name": name, **P.SCHEMES[name]}
+        resolved.update(given)
+        return resolved
+
+    def time(self, raw: dict) -> TimeSettings:
+        t = self.section(raw, "time", "time")
+        dt = t["dt"]
+        ts = TimeSettings(end=t["end"], dt=dt, adaptive=t.get("adaptive", False),
+                          courant_max=t.get("courant_max", 0.2),
+                          dt_min=t.get("dt_min", dt / 1000.0), dt_max=t.get("dt_max", dt))
+        if ts.dt_min > ts.dt_max:
+            raise self.error("time.dt_min", ts.dt_min,
+                             f"must be <= time.dt_max = {fmt_value(ts.dt_max)}")
+        if ts.adaptive and not ts.dt_min <= dt <= ts.dt_max:
+            raise self.error("time.dt", dt, f"must lie in [time.dt_min, time.dt_max] = "
+                                            f"[{ts.dt_min!r}, {ts.dt_max!r}] when adaptive")
+        return ts
+
+    def materials(self, d: dict) -> dict[str, Material]:
+        raw = self.table(d, "materials", "materials", True)
+        if not raw:
+            raise self.error("materials", raw, "define at least one [materials.<name>] table")
+        out = {}
+        for name, tbl in raw.items():
+            key = f"materials.{name}"
+            if not isinstance(tbl, dict):
+                raise self.error(key, tbl, f"must be a table [materials.{name}] with density "
+                                           f"and viscosity, not {_tname(tbl)}")
+            m = self.section(tbl, "materials.<name>", key)
+            out[name] = Material(name, m["density"], m["viscosity"])
+        return out
+
+    def tank(self, geometry: dict, l0: float, scheme: dict) -> Tank:
+        raw = self.table(geometry, "tank", "geometry.tank", True)
+        t = self.section(raw, "geometry.tank", "geometry.tank")
+        lo, hi = t["min"], t["max"]
+        for a in range(self.dim):
+            if not hi[a] > lo[a]:
+                raise self.error("geometry.tank.max", list(hi),
+                                 f"must exceed geometry.tank.min = {fmt_value(list(lo))} "
+                                 f"along axis {a}")
+        self.whole_l0("geometry.tank.max", lo, hi, l0)
+        wall = t.get("wall_layers", 1)
+        dummy = t.get("dummy_layers", "auto")
+        if dummy == "auto":
+            total = math.ceil(max(scheme["re_number_density"], scheme["re_laplacian"]) - 1e-9)
+            dummy = max(0, total - wall)
+        return Tank(min=lo, max=hi, wall_layers=wall, dummy_layers=dummy,
+                    open_top=t.get("open_top", True))
+
+    def blocks(self, geometry: dict, l0: float, tank: Tank,
+               materials: dict[str, Material]) -> tuple[Block, ...]:
+        raw = geometry.get("block", _MISSING)
+        if raw is _MISSING:
+            raise self.error("geometry.block", problem="add at least one [[geometry.block]]")
+        if not isinstance(raw, list) or not all(isinstance(b, dict) for b in raw):
+            raise self.error("geometry.block", raw,
+                             "must be an array of tables: write [[geometry.block]]")
+        if not raw:
+            raise self.error("geometry.block", raw, "add at least one [[geometry.block]]")
+        blocks: list[Block] = []
+        tol = _LATTICE_TOL * l0
+        for i, b in enumerate(raw):
+            key = f"geometry.block[{i}]"
+            v = self.section(b, "geometry.block", key)
+            if v["material"] not in materials:
+                raise self.error(f"{key}.material", v["material"],
+                                 f"unknown material; defined: {_choices(tuple(materials))}"
+                                 + _did_you_mean(v["material"], tuple(materials)))
+            lo, hi = v["min"], v["max"]
+            for a in range(self.dim):
+                if not hi[a] > lo[a]:
+                    raise self.error(f"{key}.max", list(hi),
+                                     f"must exceed {key}.min = {fmt_value(list(lo))} "
+                                     f"along axis {a}")
+            self.whole_l0(f"{key}.max", lo, hi, l0)
+            for a in range(self.dim):
+                if lo[a] < tank.min[a] - tol or hi[a] > tank.max[a] + tol:
+                    raise self.error(
+                        key, {"min": list(lo), "max": list(hi)},
+                        f"lies outside the tank interior {fmt_value(list(tank.min))}.."
+                        f"{fmt_value(list(tank.max))} along axis {a}")
+            for j, other in enumerate(blocks):
+                if all(min(hi[a], other.max[a]) - max(lo[a], other.min[a]) > tol
+                       for a in range(self.dim)):
+                    raise self.error(
+                        key, {"min": list(lo), "max": list(hi)},
+                        f"overlaps geometry.block[{j}] {fmt_value(list(other.min))}.."
+                        f"{fmt_value(list(other.max))}")
+            vel = v.get("velocity", tuple([0.0] * self.dim))
+            blocks.append(Block(v["material"], lo, hi, vel))
+        return tuple(blocks)
+
+    def whole_l0(self, key: str, lo, hi, l0: float) -> None:
+        for a in range(self.dim):
+            n = (hi[a] - lo[a]) / l0
+            if abs(n - round(n)) > _LATTICE_TOL or round(n) < 1:
+                lower = lo[a] + max(1, math.floor(n)) * l0
+                upper = lo[a] + math.ceil(n) * l0
+                raise self.error(
+                    key, list(hi),
+                    f"extent along axis {a} is {n:.4g} l0 (particles.l0 = {l0!r}); it must be "
+                    f"a whole number of l0, e.g. {_g(lower)} or {_g(upper)} on axis {a}")
+
+    def courant(self, case: Case) -> None:
+        t = case.time
+        if t.adaptive:
+            return  # the core keeps the Courant number below courant_max itself
+        u = case.u_ref
+        if u == 0.0:
+            return
+        c = t.dt * u / case.l0
+        if c > t.courant_max * (1 + 1e-12):
+            raise self.error(
+                "time.dt", t.dt,
+                f"breaks the Courant limit: dt * u_ref / l0 = {c:.3g} > time.courant_max = "
+                f"{t.courant_max!r}, with u_ref = sqrt(v0^2 + 2 |g| H) = {u:.3g} m/s "
+                f"(free fall over the fluid height H = {case.fluid_height:.4g} m); "
+                f"the largest allowed dt is {_round_down(case.max_stable_dt)} s "
+                f"(or set time.adaptive = true)")
+
+
+# --- helpers ---------------------------------------------------------------------
+
+def _tname(v: Any) -> str:
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, (int, float)):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    if isinstance(v, list):
+        return "a list"
+    if isinstance(v, dict):
+        return "a table"
+    return type(v).__name__  # dates and times from TOML
+
+
+def _unit(p: P.Param) -> str:
+    return f"in {p.unit}" if p.unit else "dimensionless"
+
+
+def _choices(choices: tuple) -> str:
+    return ", ".join(fmt_value(c) for c in choices)
+
+
+def _did_you_mean(word: str, candidates, prefix: str = "") -> str:
+    m = difflib.get_close_matches(str(word), [str(c) for c in candidates], n=1, cutoff=0.6)
+    return f" (did you mean {prefix}{m[0]}?)" if m else ""
+
+
+def _suggest(name: str, section: str, known: list[str]) -> str:
+    """Closest key in this section, else the same key in another section."""
+    m = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+    if m:
+        return f"; did you mean {m[0]}?"
+    elsewhere = [p.key for p in P.PARAMS if p.name == name and p.section != section]
+    if elsewhere:
+        return f"; it belongs in another section: {elsewhere[0]}"
+    return f"; known keys: {', '.join(known)}"
+
+
+def _suggest_top(name: str) -> str:
+    m = difflib.get_close_matches(name, _TOP_LEVEL, n=1, cutoff=0.6)
+    if m:
+        return f"; did you mean [{m[0]}]?"
+    sec = [p.key for p in P.PARAMS if p.name == name]
+    if sec:
+        return f"; did you mean {sec[0]}?"
+    return f"; sections are {', '.join(_TOP_LEVEL)}"
+
+
+def _default_name(source: str) -> str:
+    stem = Path(source).stem
+    return stem if stem and not source.startswith("<") else "case"
+
+
+def _g(x: float) -> str:
+    return f"{x:.10g}"
+
+
+def _round_down(x: float, digits: int = 3) -> str:
+    """x rounded down to `digits` significant figures (so it passes the check)."""
+    if x <= 0 or not math.isfinite(x):
+        return repr(x)
+    e = math.floor(math.log10(x)) - digits + 1
+    return f"{math.floor(x / 10.0 ** e) * 10.0 ** e:.{digits}g}"

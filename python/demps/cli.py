@@ -1,0 +1,150 @@
+"""The `demps` command line.
+
+    demps run [CASE] [--out DIR] [--end T] [--threads N] [--quiet]
+    demps plot RUN [--color pressure|speed|kind] [--frames all|last|N,M] [--out DIR]
+    demps --version
+
+CASE defaults to cases/dam_break.toml, relative to the working directory.
+
+Errors are one line on stderr, ``demps: error: ...``, never a traceback
+(``--debug`` shows it): exit code 2 for bad input (case file, missing or
+unwritable file, bad option, bad plot selection), 1 for a simulation failure,
+a missing compiled core or an internal error, 130 when interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+
+from .case import CaseError
+from .native import CoreNotBuiltError, is_simulation_error
+
+__all__ = ["main", "build_parser", "DEFAULT_CASE"]
+
+DEFAULT_CASE = "cases/dam_break.toml"
+
+EXIT_OK, EXIT_FAILURE, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def _positive_float(s: str) -> float:
+    try:
+        x = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{s!r} is not a number") from None
+    if not x > 0 or x == float("inf"):
+        raise argparse.ArgumentTypeError(f"{s} must be a positive number")
+    return x
+
+
+def _positive_int(s: str) -> int:
+    try:
+        n = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{s!r} is not an integer") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{s} must be >= 1")
+    return n
+
+
+def _version_text() -> str:
+    from . import __version__
+    from .native import core_version
+
+    core = core_version()
+    return f"demps {__version__} (core {core if core else 'not built'})"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    debug = argparse.ArgumentParser(add_help=False)
+    debug.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                       help="show the full traceback on errors")
+
+    parser = argparse.ArgumentParser(
+        prog="demps", parents=[debug],
+        description="DEM-MPS particle solver for solid-liquid two-phase flow.")
+    parser.add_argument("--version", action="version", version=_version_text())
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    r = sub.add_parser("run", parents=[debug], help="run a case",
+                       description="Run a case file and write frames, diagnostics.csv "
+                                   "and run.json to the output directory.")
+    r.add_argument("case", nargs="?", default=DEFAULT_CASE, metavar="CASE",
+                   help=f"case file (default: {DEFAULT_CASE})")
+    r.add_argument("--out", metavar="DIR",
+                   help="output directory (default: the case's output.directory, "
+                        "runs/<case name>)")
+    r.add_argument("--end", type=_positive_float, metavar="T",
+                   help="simulated end time in s (overrides time.end)")
+    r.add_argument("--threads", type=_positive_int, metavar="N",
+                   help="worker threads of the core (default: all cores)")
+    r.add_argument("--quiet", action="store_true", help="no progress and no summary")
+    r.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("plot", parents=[debug], help="PNG snapshots of a run",
+                       description="Write PNG snapshots of a run's frames.")
+    p.add_argument("run", metavar="RUN", help="run directory (or its .pvd / a .vtu file)")
+    p.add_argument("--color", choices=("pressure", "speed", "kind"), default="pressure",
+                   help="what colours the fluid particles (default: pressure)")
+    p.add_argument("--frames", default="all", metavar="all|last|N,M",
+                   help="frames to plot: all, last, or numbers like 0,10,-1 (default: all)")
+    p.add_argument("--out", metavar="DIR", help="where the PNGs go (default: RUN/plots)")
+    p.set_defaults(func=_cmd_plot)
+    return parser
+
+
+def _cmd_run(args) -> int:
+    from .case import load_case
+    from .simulation import Simulation
+
+    case = load_case(args.case).with_overrides(end=args.end, directory=args.out)
+    sim = Simulation.from_case(case, threads=args.threads)
+    sim.run(progress=not args.quiet, quiet=args.quiet)
+    return EXIT_OK
+
+
+def _cmd_plot(args) -> int:
+    from .plot import plot_run
+
+    written = plot_run(args.run, color=args.color, frames=args.frames, out_dir=args.out)
+    if written:
+        print(f"demps: wrote {len(written)} PNG file(s) to {written[0].parent}")
+    return EXIT_OK
+
+
+def _fail(msg: str, code: int, debug: bool) -> int:
+    if debug:
+        traceback.print_exc()
+    print(f"demps: error: {msg}", file=sys.stderr)
+    return code
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `demps` script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    debug = getattr(args, "debug", False)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("demps: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except CaseError as e:
+        return _fail(str(e), EXIT_INPUT, debug)
+    except CoreNotBuiltError as e:
+        return _fail(str(e), EXIT_FAILURE, debug)
+    except OSError as e:  # missing case file or run, unwritable output directory
+        msg = f"{e.strerror}: {e.filename}" if e.filename and e.strerror else str(e)
+        return _fail(msg, EXIT_INPUT, debug)
+    except Exception as e:  # noqa: BLE001 - the CLI must not print tracebacks
+        if is_simulation_error(e):
+            return _fail(f"simulation failed: {e}", EXIT_FAILURE, debug)
+        if isinstance(e, ValueError) and args.command == "plot":
+            return _fail(str(e), EXIT_INPUT, debug)
+        return _fail(f"{type(e).__name__}: {e} (run with --debug for the traceback)",
+                     EXIT_FAILURE, debug)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""Initial particle layouts: fluid blocks and tank walls on a square/cubic lattice.
+
+One code path for 2D and 3D: every builder works axis by axis with
+`numpy.meshgrid`, so the dimension is just the length of the corner vectors.
+
+Conventions:
+
+* A block [min, max] holds particles at min + (i + 1/2) l0, i = 0 .. n-1 with
+  n = (max - min)/l0 per axis: a block a wide has a/l0 particles per row and
+  the block's faces lie half a spacing outside the outermost particles.
+* Tank walls are built on the same lattice continued outside the interior:
+  layer k (k = 0, 1, ...) sits at min - (k + 1/2) l0 below/left of the
+  interior and at max + (k + 1/2) l0 above/right of it. A lattice site's
+  depth is its largest layer number over the axes (Chebyshev distance from
+  the interior, so corners are filled). Depth 1 .. wall_layers is wall,
+  deeper is dummy. Side walls reach up to tank max along the last (vertical)
+  axis; with open_top = false a lid closes the box.
+* Particle order: the blocks' fluid particles, block by block in case-file
+  order, then the tank's wall and dummy particles. This order is the particle
+  id in the output.
+* Wall and dummy particles take the density and viscosity of the first
+  material of the case file (their density only enters pair averages).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+__all__ = ["KIND_FLUID", "KIND_WALL", "KIND_DUMMY", "KIND_NAMES", "Particles",
+           "lattice_counts", "lattice", "block_positions", "tank_particles",
+           "build_particles"]
+
+KIND_FLUID, KIND_WALL, KIND_DUMMY = 0, 1, 2
+KIND_NAMES = {KIND_FLUID: "fluid", KIND_WALL: "wall", KIND_DUMMY: "dummy"}
+
+
+@dataclass
+class Particles:
+    """Arrays for `_core.Simulation`, in id order."""
+
+    positions: np.ndarray   # (N, dim) float64
+    velocities: np.ndarray  # (N, dim) float64
+    kind: np.ndarray        # (N,) uint8
+    material: np.ndarray    # (N,) int32 index into the case's materials
+    density: np.ndarray     # (N,) float64 kg/m^3
+    viscosity: np.ndarray   # (N,) float64 m^2/s
+
+    @property
+    def n(self) -> int:
+        return len(self.kind)
+
+    def count(self, kind: int) -> int:
+        return int(np.count_nonzero(self.kind == kind))
+
+
+def lattice_counts(lo: Sequence[float], hi: Sequence[float], l0: float) -> tuple[int, ...]:
+    """Particles per axis in [lo, hi] (extents are whole numbers of l0)."""
+    return tuple(int(round((b - a) / l0)) for a, b in zip(lo, hi))
+
+
+def lattice(lo: Sequence[float], index_ranges: Sequence[np.ndarray], l0: float) -> np.ndarray:
+    """Sites lo + (i + 1/2) l0 for every combination of the per-axis indices.
+
+    Returns (prod(len(r)), dim) positions, the first axis varying slowest.
+    """
+    grids = np.meshgrid(*[np.asarray(r, dtype=np.float64) for r in index_ranges],
+                        indexing="ij")
+    idx = np.stack([g.ravel() for g in grids], axis=1)
+    return np.asarray(lo, dtype=np.float64) + (idx + 0.5) * l0
+
+
+def block_positions(lo: Sequence[float], hi: Sequence[float], l0: float) -> np.ndarray:
+    """Positions filling the box [lo, hi] (see module docstring)."""
+    return lattice(lo, [np.arange(n) for n in lattice_counts(lo, hi, l0)], l0)
+
+
+def tank_particles(lo: Sequence[float], hi: Sequence[float], l0: float, wall_layers: int,
+                   dummy_layers: int, open_top: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Wall and dummy particles around the interior box [lo, hi].
+
+    Returns (positions (M, dim), kind (M,) uint8 of KIND_WALL / KIND_DUMMY).
+    """
+    total = wall_layers + dummy_layers
+    counts = lattice_counts(lo, hi, l0)
+    dim = len(counts)
+    ranges = []
+    for axis, n in enumerate(counts):
+        top = n if (open_top and axis == dim - 1) else n + total
+        ranges.append(np.arange(-total, top))
+    grids = np.meshgrid(*ranges, indexing="ij")
+    # per-axis layer number: 0 inside, k + 1 for layer k outside
+    depth = np.zeros(grids[0].shape, dtype=np.int64)
+    for g, n in zip(grids, counts):
+        depth = np.maximum(depth, np.maximum(-g, g - (n - 1)))
+    keep = depth.ravel() > 0
+    idx = np.stack([g.ravel()[keep] for g in grids], axis=1).astype(np.float64)
+    positions = np.asarray(lo, dtype=np.float64) + (idx + 0.5) * l0
+    kind = np.where(depth.ravel()[keep] <= wall_layers, KIND_WALL, KIND_DUMMY).astype(np.uint8)
+    return positions, kind
+
+
+def build_particles(case) -> Particles:
+    """All particles of a `demps.case.Case`."""
+    names = list(case.materials)
+    dens = np.array([case.materials[m].density for m in names], dtype=np.float64)
+    visc = np.array([case.materials[m].viscosity for m in names], dtype=np.float64)
+
+    pos, vel, kind, mat = [], [], [], []
+    for b in case.blocks:
+        p = block_positions(b.min, b.max, case.l0)
+        pos.append(p)
+        vel.append(np.broadcast_to(np.asarray(b.velocity, dtype=np.float64), p.shape))
+        kind.append(np.full(len(p), KIND_FLUID, dtype=np.uint8))
+        mat.append(np.full(len(p), names.index(b.material), dtype=np.int32))
+
+    t = case.tank
+    p, k = tank_particles(t.min, t.max, case.l0, t.wall_layers, t.dummy_layers, t.open_top)
+    pos.append(p)
+    vel.append(np.zeros_like(p))
+    kind.append(k)
+    mat.append(np.zeros(len(p), dtype=np.int32))
+
+    material = np.concatenate(mat)
+    return Particles(
+        positions=np.ascontiguousarray(np.concatenate(pos)),
+        velocities=np.ascontiguousarray(np.concatenate(vel)),
+        kind=np.concatenate(kind),
+        material=material,
+        density=dens[material],
+        viscosity=visc[material],
+    )

@@ -1,0 +1,286 @@
+"""Output files: VTK XML frames (.vtu + .pvd) for ParaView, diagnostics.csv, run.json.
+
+VTU layout (hand-written to avoid a dependency): an UnstructuredGrid with one
+VTK_VERTEX cell per particle; every DataArray is ``format="binary"``: one
+base64 stream of a UInt64 byte count followed by the little-endian data
+(``header_type="UInt64"``, uncompressed), which ParaView/VTK read. Points
+always have 3 components (2D gets z = 0) and so does velocity, so ParaView
+shows vectors. The frame's time is stored as the field array TimeValue.
+
+A run directory holds::
+
+    particles.pvd         collection of frames with their times
+    frames/particles_000000.vtu ...
+    diagnostics.csv       one row per output time
+    run.json              resolved case, versions, timing, status
+    case.toml             copy of the case file, when there was one
+
+Every file is written to a temporary name and renamed, and the .pvd is
+rewritten after each frame, so a killed run still leaves a readable series.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import json
+import math
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+__all__ = ["VTK_VERTEX", "DIAGNOSTICS_COLUMNS", "VtuFrame", "write_vtu", "read_vtu",
+           "PvdWriter", "read_pvd", "DiagnosticsCsv", "write_json", "frame_arrays",
+           "RunOutput"]
+
+VTK_VERTEX = 1
+
+DIAGNOSTICS_COLUMNS = ("time", "dt", "max_speed", "courant", "ppe_iterations",
+                       "ppe_residual", "n_fluid", "n_wall", "n_dummy", "n_free_surface",
+                       "kinetic_energy", "potential_energy", "mean_n_over_n0")
+
+_VTK_TYPES = {
+    np.dtype("float32"): "Float32", np.dtype("float64"): "Float64",
+    np.dtype("int8"): "Int8", np.dtype("int16"): "Int16", np.dtype("int32"): "Int32",
+    np.dtype("int64"): "Int64", np.dtype("uint8"): "UInt8", np.dtype("uint16"): "UInt16",
+    np.dtype("uint32"): "UInt32", np.dtype("uint64"): "UInt64",
+}
+_NUMPY_TYPES = {v: k for k, v in _VTK_TYPES.items()}
+
+
+def _atomic_write(path: Path, data: str | bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    mode = "wb" if isinstance(data, bytes) else "w"
+    with open(tmp, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as f:
+        f.write(data)
+    os.replace(tmp, path)
+
+
+# --- VTU -------------------------------------------------------------------------
+
+def _data_array(name: str, values: np.ndarray, indent: str) -> str:
+    a = np.asarray(values)
+    if a.dtype == np.bool_:
+        a = a.astype(np.uint8)
+    vtk_type = _VTK_TYPES[np.dtype(a.dtype.name)]
+    a = np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<"))
+    ncomp = a.shape[1] if a.ndim == 2 else 1
+    raw = a.tobytes()
+    payload = base64.b64encode(np.uint64(len(raw)).astype("<u8").tobytes() + raw).decode()
+    return (f'{indent}<DataArray type="{vtk_type}" Name="{name}" '
+            f'NumberOfComponents="{ncomp}" format="binary">{payload}</DataArray>\n')
+
+
+def write_vtu(path: str | Path, points: np.ndarray, point_data: dict[str, np.ndarray],
+              time: float | None = None) -> None:
+    """Write particles as a .vtu file. points: (N, 2|3); point_data: name -> (N,) or (N, k)."""
+    pts = np.asarray(points, dtype=np.float64)
+    n = len(pts)
+    if pts.ndim != 2 or pts.shape[1] not in (1, 2, 3):
+        raise ValueError(f"points must be (N, 2) or (N, 3), got {pts.shape}")
+    if pts.shape[1] < 3:
+        pts = np.hstack([pts, np.zeros((n, 3 - pts.shape[1]))])
+    for name, v in point_data.items():
+        if len(v) != n:
+            raise ValueError(f"point array {name!r} has {len(v)} values for {n} points")
+    parts = ['<?xml version="1.0"?>\n',
+             '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" '
+             'header_type="UInt64">\n', '  <UnstructuredGrid>\n']
+    if time is not None:
+        parts += ['    <FieldData>\n',
+                  _data_array("TimeValue", np.array([time], dtype=np.float64), "      "),
+                  '    </FieldData>\n']
+    parts += [f'    <Piece NumberOfPoints="{n}" NumberOfCells="{n}">\n',
+              '      <PointData>\n']
+    parts += [_data_array(name, v, "        ") for name, v in point_data.items()]
+    parts += ['      </PointData>\n', '      <Points>\n',
+              _data_array("Points", pts, "        "), '      </Points>\n',
+              '      <Cells>\n',
+              _data_array("connectivity", np.arange(n, dtype=np.int64), "        "),
+              _data_array("offsets", np.arange(1, n + 1, dtype=np.int64), "        "),
+              _data_array("types", np.full(n, VTK_VERTEX, dtype=np.uint8), "        "),
+              '      </Cells>\n', '    </Piece>\n', '  </UnstructuredGrid>\n',
+              '</VTKFile>\n']
+    _atomic_write(Path(path), "".join(parts))
+
+
+@dataclass
+class VtuFrame:
+    points: np.ndarray                 # (N, 3)
+    point_data: dict[str, np.ndarray] = field(default_factory=dict)
+    time: float | None = None
+    cells: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def num_points(self) -> int:
+        return len(self.points)
+
+
+def _read_array(el: ET.Element, header_dtype: np.dtype) -> np.ndarray:
+    dtype = _NUMPY_TYPES[el.get("type")].newbyteorder("<")  # KeyError: unknown type
+    fmt = el.get("format", "ascii")
+    text = (el.text or "").strip()
+    if fmt == "ascii":
+        a = np.array(text.split(), dtype=dtype)
+    elif fmt == "binary":
+        raw = base64.b64decode(text)
+        nbytes = int(np.frombuffer(raw[:header_dtype.itemsize], dtype=header_dtype)[0])
+        body = raw[header_dtype.itemsize:header_dtype.itemsize + nbytes]
+        if len(body) != nbytes:
+            raise ValueError(f"DataArray {el.get('Name')!r}: truncated data")
+        a = np.frombuffer(body, dtype=dtype)
+    else:
+        raise ValueError(f"DataArray format {fmt!r} is not supported by this reader")
+    ncomp = int(el.get("NumberOfComponents", "1"))
+    a = a.astype(dtype.newbyteorder("="))
+    return a.reshape(-1, ncomp) if ncomp > 1 else a
+
+
+def read_vtu(path: str | Path) -> VtuFrame:
+    """Read a .vtu written by `write_vtu` (inline binary or ascii, uncompressed)."""
+    root = ET.parse(str(path)).getroot()
+    if root.tag != "VTKFile" or root.get("type") != "UnstructuredGrid":
+        raise ValueError(f"{path}: not a VTK UnstructuredGrid file")
+    if root.get("compressor"):
+        raise ValueError(f"{path}: compressed VTU files are not supported by this reader")
+    if root.get("byte_order", "LittleEndian") != "LittleEndian":
+        raise ValueError(f"{path}: big-endian VTU files are not supported by this reader")
+    header_type = root.get("header_type", "UInt32")
+    if header_type not in ("UInt32", "UInt64"):
+        raise ValueError(f"{path}: unknown header_type {header_type!r}")
+    header = np.dtype("<u4" if header_type == "UInt32" else "<u8")
+    grid = root.find("UnstructuredGrid")
+    piece = grid.find("Piece")
+    frame = VtuFrame(points=_read_array(piece.find("Points/DataArray"), header))
+    t = grid.find("FieldData/DataArray[@Name='TimeValue']")
+    if t is not None:
+        frame.time = float(_read_array(t, header)[0])
+    for el in piece.findall("PointData/DataArray"):
+        frame.point_data[el.get("Name")] = _read_array(el, header)
+    for el in piece.findall("Cells/DataArray"):
+        frame.cells[el.get("Name")] = _read_array(el, header)
+    n = int(piece.get("NumberOfPoints"))
+    if frame.points.shape != (n, 3):
+        raise ValueError(f"{path}: {frame.points.shape[0]} points, header says {n}")
+    return frame
+
+
+# --- PVD -------------------------------------------------------------------------
+
+class PvdWriter:
+    """A .pvd collection, rewritten in full after every added frame."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.entries: list[tuple[float, str]] = []
+
+    def add(self, time: float, file: str | Path) -> None:
+        rel = os.path.relpath(Path(file), self.path.parent).replace(os.sep, "/")
+        self.entries.append((float(time), rel))
+        self.write()
+
+    def write(self) -> None:
+        lines = ['<?xml version="1.0"?>\n',
+                 '<VTKFile type="Collection" version="1.0" byte_order="LittleEndian">\n',
+                 '  <Collection>\n']
+        lines += [f'    <DataSet timestep="{t!r}" group="" part="0" file="{f}"/>\n'
+                  for t, f in self.entries]
+        lines += ['  </Collection>\n', '</VTKFile>\n']
+        _atomic_write(self.path, "".join(lines))
+
+
+def read_pvd(path: str | Path) -> list[tuple[float, Path]]:
+    """(time, absolute frame path) of each DataSet of a .pvd file."""
+    path = Path(path)
+    root = ET.parse(str(path)).getroot()
+    return [(float(d.get("timestep")), path.parent / d.get("file"))
+            for d in root.iter("DataSet")]
+
+
+# --- CSV and JSON ------------------------------------------------------------------
+
+class DiagnosticsCsv:
+    """diagnostics.csv: the header on creation, one flushed row per call."""
+
+    def __init__(self, path: str | Path, columns: Iterable[str] = DIAGNOSTICS_COLUMNS):
+        self.path = Path(path)
+        self.columns = tuple(columns)
+        with open(self.path, "w", newline="", encoding="utf-8") as f:
+            csv.writer(f).writerow(self.columns)
+
+    def append(self, row: dict) -> None:
+        with open(self.path, "a", newline="", encoding="utf-8") as f:
+            csv.writer(f).writerow([_csv_value(row[c]) for c in self.columns])
+
+
+def _csv_value(v) -> str:
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else repr(v)
+    return str(v)
+
+
+def write_json(path: str | Path, data: dict) -> None:
+    _atomic_write(Path(path), json.dumps(data, indent=2, allow_nan=True) + "\n")
+
+
+# --- a run directory -------------------------------------------------------------
+
+def frame_arrays(sim, fields: Iterable[str]) -> dict[str, np.ndarray]:
+    """The point arrays of one frame of a `demps.Simulation`, by output field name."""
+    out: dict[str, np.ndarray] = {}
+    for name in fields:
+        if name == "velocity":
+            v = sim.velocities()
+            out[name] = np.hstack([v, np.zeros((len(v), 3 - v.shape[1]))]) if v.shape[1] < 3 else v
+        elif name == "pressure":
+            out[name] = sim.pressure()
+        elif name == "number_density":
+            out[name] = sim.n_over_n0()
+        elif name == "kind":
+            out[name] = sim.kind().astype(np.uint8)
+        elif name == "free_surface":
+            out[name] = sim.free_surface().astype(np.uint8)
+        elif name == "id":
+            out[name] = sim.ids()
+        elif name == "density":
+            out[name] = sim.density()
+        elif name == "material":
+            out[name] = sim.material().astype(np.int32)
+        else:
+            raise ValueError(f"unknown output field {name!r}")
+    return out
+
+
+class RunOutput:
+    """Everything a run writes into its output directory."""
+
+    FRAME_DIR = "frames"
+    PVD_NAME = "particles.pvd"
+
+    def __init__(self, out_dir: str | Path, fields: Iterable[str]):
+        self.dir = Path(out_dir)
+        self.fields = tuple(fields)
+        self.frame_dir = self.dir / self.FRAME_DIR
+        self.frame_dir.mkdir(parents=True, exist_ok=True)
+        for stale in self.frame_dir.glob("particles_*.vtu"):  # from an earlier run
+            stale.unlink()
+        self.pvd = PvdWriter(self.dir / self.PVD_NAME)
+        self.csv = DiagnosticsCsv(self.dir / "diagnostics.csv")
+        self.frames = 0
+
+    def write_frame(self, sim) -> Path:
+        path = self.frame_dir / f"particles_{self.frames:06d}.vtu"
+        write_vtu(path, sim.positions(), frame_arrays(sim, self.fields), time=sim.time)
+        self.pvd.add(sim.time, path)
+        self.frames += 1
+        return path
+
+    def write_diagnostics(self, diag: dict) -> None:
+        self.csv.append(diag)
+
+    def write_run_json(self, info: dict) -> None:
+        write_json(self.dir / "run.json", info)

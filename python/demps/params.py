@@ -1,0 +1,326 @@
+"""Every case-file parameter, declared once.
+
+The case loader (`demps.case`), the documentation, a JSON schema and
+`demps show-defaults` are all generated from the `PARAMS` table below, so a
+parameter's type, unit, default, allowed range and meaning live in exactly one
+place. Add a parameter here first; `case.py` only resolves the few defaults
+that depend on other values (marked `Derived`).
+
+Sections are named like their TOML headers. Two are not plain tables:
+
+* ``materials.<name>``: one table per material, any name (``[materials.water]``);
+* ``geometry.block``: an array of tables (``[[geometry.block]]``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = [
+    "REQUIRED",
+    "Derived",
+    "Range",
+    "Param",
+    "Section",
+    "SCHEMES",
+    "SECTIONS",
+    "PARAMS",
+    "OUTPUT_FIELDS",
+    "params_in",
+    "lookup",
+]
+
+
+class _Required:
+    """Sentinel: the key has no default and must be given."""
+
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+REQUIRED = _Required()
+
+
+@dataclass(frozen=True)
+class Derived:
+    """A default computed from other values; `doc` says how (for the docs)."""
+
+    doc: str
+
+    def __str__(self) -> str:
+        return self.doc
+
+
+@dataclass(frozen=True)
+class Range:
+    """Numeric bounds; `None` means unbounded. `*_open` excludes the bound."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def contains(self, x: float) -> bool:
+        if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
+            return False
+        if self.hi is not None and (x > self.hi or (self.hi_open and x == self.hi)):
+            return False
+        return True
+
+    def __str__(self) -> str:
+        if self.lo is not None and self.hi is not None:
+            left = "(" if self.lo_open else "["
+            right = ")" if self.hi_open else "]"
+            return f"in {left}{_num(self.lo)}, {_num(self.hi)}{right}"
+        if self.lo is not None:
+            return f"{'>' if self.lo_open else '>='} {_num(self.lo)}"
+        if self.hi is not None:
+            return f"{'<' if self.hi_open else '<='} {_num(self.hi)}"
+        return "any value"
+
+
+def _num(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else repr(x)
+
+
+POSITIVE = Range(lo=0.0, lo_open=True)
+NON_NEGATIVE = Range(lo=0.0)
+UNIT_INTERVAL = Range(lo=0.0, hi=1.0)
+
+
+@dataclass(frozen=True)
+class Param:
+    """One case-file key.
+
+    type is one of: "float", "int", "bool", "str", "vector" (list of `dim`
+    floats), "list[str]". `range` bounds numbers (each component of a
+    vector); `choices` lists the allowed values of a str/int (or of each item
+    of a list[str]). `equation` cites what the value enters (DESIGN.md §3).
+    """
+
+    section: str
+    name: str
+    type: str
+    unit: str | None
+    default: Any
+    range: Range | None = None
+    choices: tuple | None = None
+    doc: str = ""
+    equation: str | None = None
+    #: a str-valued alternative accepted besides the numeric type (e.g. "auto")
+    keyword: str | None = None
+
+    @property
+    def key(self) -> str:
+        return f"{self.section}.{self.name}"
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+    def describe_default(self) -> str:
+        if self.default is REQUIRED:
+            return "required"
+        if isinstance(self.default, Derived):
+            return str(self.default)
+        return repr(self.default)
+
+
+@dataclass(frozen=True)
+class Section:
+    """A case-file section. kind: "table", "named_tables" or "array_of_tables"."""
+
+    name: str
+    kind: str
+    required: bool
+    doc: str
+
+
+# --- scheme presets ----------------------------------------------------------
+# A scheme name supplies the defaults of the [scheme] keys; keys given
+# explicitly in [scheme] override the preset.
+SCHEMES: dict[str, dict[str, Any]] = {
+    # The method of Gotoh et al. 2003 / Koshizuka & Oka 1996.
+    "paper": {
+        "re_number_density": 2.1,
+        "re_laplacian": 4.0,
+        "surface_beta": 0.97,
+        "collision_distance": 0.5,
+        "collision_restitution": 0.2,
+        "preconditioner": "ic0",
+        "ppe_tolerance": 1e-8,
+        "ppe_max_iterations": 1000,
+        # The paper leaves these open; the values are those of the
+        # reference MPS code of Koshizuka's group (docs/physics.md).
+        "compressibility": 0.45e-9,
+        "source_relaxation": 0.2,
+        "clamp_negative_pressure": True,
+    },
+}
+
+
+def _from_scheme(name: str) -> Derived:
+    presets = ", ".join(f"{s}: {v[name]!r}" for s, v in SCHEMES.items())
+    return Derived(f"from the [scheme] preset ({presets})")
+
+
+SECTIONS: dict[str, Section] = {
+    s.name: s
+    for s in [
+        Section("case", "table", True, "What the case is."),
+        Section("scheme", "table", False,
+                "Numerical method: a preset name plus optional overrides."),
+        Section("particles", "table", True, "Particle lattice."),
+        Section("physics", "table", False, "Body forces."),
+        Section("time", "table", True, "Time integration."),
+        Section("output", "table", False, "What is written and how often."),
+        Section("materials.<name>", "named_tables", True,
+                "Material properties, one table per material name."),
+        Section("geometry.tank", "table", True,
+                "Rectangular tank: walls and dummy particles around an interior box."),
+        Section("geometry.block", "array_of_tables", True,
+                "Boxes filled with particles of one material (repeat [[geometry.block]])."),
+    ]
+}
+
+#: Fields that `[output] fields` may list (arrays written to each .vtu frame).
+OUTPUT_FIELDS = (
+    "velocity", "pressure", "number_density", "kind", "free_surface", "id",
+    "density", "material",
+)
+
+PARAMS: list[Param] = [
+    # [case]
+    Param("case", "name", "str", None, Derived("the case file name without .toml"),
+          doc="Short name; used for the default output directory."),
+    Param("case", "dim", "int", None, REQUIRED, choices=(2, 3),
+          doc="Number of space dimensions. 2D runs are per unit depth (1 m)."),
+    Param("case", "description", "str", None, "",
+          doc="Free text: what the case shows."),
+    # [scheme]
+    Param("scheme", "name", "str", None, "paper", choices=tuple(SCHEMES),
+          doc="Preset that supplies the defaults of the other [scheme] keys."),
+    Param("scheme", "re_number_density", "float", "l0", _from_scheme("re_number_density"),
+          range=Range(lo=1.0, lo_open=True),
+          doc="Influence radius of the number density and the gradient, in units of l0.",
+          equation="w(r) = re/r - 1 (DESIGN §3.1)"),
+    Param("scheme", "re_laplacian", "float", "l0", _from_scheme("re_laplacian"),
+          range=Range(lo=1.0, lo_open=True),
+          doc="Influence radius of the Laplacian (viscosity, PPE), in units of l0.",
+          equation="<lap phi>_i = 2d/(lambda n0) sum (phi_j - phi_i) w_ij"),
+    Param("scheme", "surface_beta", "float", None, _from_scheme("surface_beta"),
+          range=Range(lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+          doc="A particle with n* < beta n0 is on the free surface (p = 0).",
+          equation="n*_i < beta n0"),
+    Param("scheme", "collision_distance", "float", "l0", _from_scheme("collision_distance"),
+          range=Range(lo=0.0, hi=1.0, lo_open=True),
+          doc="Particles closer than this (units of l0) get a collision correction."),
+    Param("scheme", "collision_restitution", "float", None,
+          _from_scheme("collision_restitution"), range=UNIT_INTERVAL,
+          doc="Restitution coefficient of the particle collision correction."),
+    Param("scheme", "preconditioner", "str", None, _from_scheme("preconditioner"),
+          choices=("ic0", "jacobi"),
+          doc="Preconditioner of the conjugate-gradient pressure solve."),
+    Param("scheme", "ppe_tolerance", "float", None, _from_scheme("ppe_tolerance"),
+          range=Range(lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+          doc="Relative residual at which the pressure Poisson solve stops."),
+    Param("scheme", "ppe_max_iterations", "int", None, _from_scheme("ppe_max_iterations"),
+          range=Range(lo=1),
+          doc="Iteration cap of the pressure Poisson solve."),
+    Param("scheme", "compressibility", "float", "1/Pa", _from_scheme("compressibility"),
+          range=NON_NEGATIVE,
+          doc="Artificial compressibility alpha added to the PPE diagonal (0: incompressible).",
+          equation="sum_j (a/rho_ij) w_ij (p_i - p_j) + alpha p_i/dt^2 = source"),
+    Param("scheme", "source_relaxation", "float", None, _from_scheme("source_relaxation"),
+          range=Range(lo=0.0, hi=1.0, lo_open=True),
+          doc="Relaxation gamma of the PPE source term; 1 is the plain method.",
+          equation="source = gamma (n* - n0)/(n0 dt^2)"),
+    Param("scheme", "clamp_negative_pressure", "bool", None,
+          _from_scheme("clamp_negative_pressure"),
+          doc="Set negative pressures from the PPE to zero before the gradient."),
+    # [particles]
+    Param("particles", "l0", "float", "m", REQUIRED, range=POSITIVE,
+          doc="Initial particle spacing (lattice constant). Mass m = rho l0^dim."),
+    # [physics]
+    Param("physics", "gravity", "vector", "m/s^2",
+          Derived("[0, -9.81] in 2D, [0, 0, -9.81] in 3D (along the last axis)"),
+          doc="Gravitational acceleration. The last axis is vertical."),
+    # [time]
+    Param("time", "end", "float", "s", REQUIRED, range=POSITIVE,
+          doc="Simulated time at which the run stops."),
+    Param("time", "dt", "float", "s", REQUIRED, range=POSITIVE,
+          doc="Time step (the initial one if adaptive). Checked against the Courant "
+              "limit dt <= courant_max l0 / sqrt(2 |g| H), H the fluid height, when "
+              "adaptive = false.",
+          equation="C = dt u_max / l0"),
+    Param("time", "adaptive", "bool", None, False,
+          doc="Let the core choose dt from the Courant number, within [dt_min, dt_max]."),
+    Param("time", "courant_max", "float", None, 0.2,
+          range=Range(lo=0.0, hi=1.0, lo_open=True),
+          doc="Largest allowed Courant number dt u / l0."),
+    Param("time", "dt_min", "float", "s", Derived("dt / 1000"), range=POSITIVE,
+          doc="Smallest time step when adaptive."),
+    Param("time", "dt_max", "float", "s", Derived("dt"), range=POSITIVE,
+          doc="Largest time step when adaptive."),
+    # [output]
+    Param("output", "interval", "float", "s", Derived("time.end / 50"), range=POSITIVE,
+          doc="Simulated time between frames (a frame is also written at t = 0 and at the end)."),
+    Param("output", "fields", "list[str]", None, list(OUTPUT_FIELDS[:6]),
+          choices=OUTPUT_FIELDS,
+          doc="Point arrays written to each .vtu frame."),
+    Param("output", "directory", "str", None, Derived("runs/<case name>, relative to the "
+                                                     "working directory"),
+          doc="Where frames, diagnostics.csv and run.json go."),
+    # [materials.<name>]
+    Param("materials.<name>", "density", "float", "kg/m^3", REQUIRED, range=POSITIVE,
+          doc="Mass density rho."),
+    Param("materials.<name>", "viscosity", "float", "m^2/s", REQUIRED, range=NON_NEGATIVE,
+          doc="Kinematic viscosity nu (water at 20 C: 1.0e-6)."),
+    # [geometry.tank]
+    Param("geometry.tank", "min", "vector", "m", REQUIRED,
+          doc="Lower corner of the tank interior (the fluid domain)."),
+    Param("geometry.tank", "max", "vector", "m", REQUIRED,
+          doc="Upper corner of the tank interior. Each extent must be a whole number of l0."),
+    Param("geometry.tank", "wall_layers", "int", None, 1, range=Range(lo=1),
+          doc="Layers of wall particles (take part in the pressure solve)."),
+    Param("geometry.tank", "dummy_layers", "int", None,
+          Derived("auto: ceil(max(re_number_density, re_laplacian)) - wall_layers, "
+                  "at least 0, so the wall is as thick as the largest influence radius"),
+          range=Range(lo=0), keyword="auto",
+          doc="Layers of dummy particles outside the wall (only counted in n)."),
+    Param("geometry.tank", "open_top", "bool", None, True,
+          doc="No lid. The side walls reach up to tank max along the last axis."),
+    # [[geometry.block]]
+    Param("geometry.block", "material", "str", None, REQUIRED,
+          doc="Name of a [materials.<name>] table."),
+    Param("geometry.block", "min", "vector", "m", REQUIRED,
+          doc="Lower corner of the box. Particles sit at min + (i + 1/2) l0."),
+    Param("geometry.block", "max", "vector", "m", REQUIRED,
+          doc="Upper corner of the box; each extent a whole number of l0."),
+    Param("geometry.block", "velocity", "vector", "m/s", Derived("zero"),
+          doc="Initial velocity of the block's particles."),
+]
+
+_BY_KEY: dict[tuple[str, str], Param] = {(p.section, p.name): p for p in PARAMS}
+
+
+def params_in(section: str) -> list[Param]:
+    """The parameters of one section, in declaration order."""
+    return [p for p in PARAMS if p.section == section]
+
+
+def lookup(section: str, name: str) -> Param | None:
+    return _BY_KEY.get((section, name))
+
+
+def _check_table() -> None:
+    """Import-time sanity check of the table itself."""
+    for p in PARAMS:
+        assert p.section in SECTIONS, p
+        assert p.type in ("float", "int", "bool", "str", "vector", "list[str]"), p
+    for name, preset in SCHEMES.items():
+        assert set(preset) == {p.name for p in params_in("scheme")} - {"name"}, name
+
+
+_check_table()

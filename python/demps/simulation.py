@@ -1,0 +1,193 @@
+"""`demps.Simulation`: a case running in the Rust core, seen from Python.
+
+This is the API the CLI itself uses, so a parameter study in a script does
+exactly what `demps run` does. The time loop runs in Rust (`advance`); Python
+sees the particles only between calls. Arrays are always in particle-id order
+(the order of `demps.geometry.build_particles`), whatever order the core keeps
+internally.
+
+Energies (fluid particles only, 2D per unit depth), with m = rho l0^dim:
+
+* kinetic_energy = sum 1/2 m |u|^2
+* potential_energy = -sum m g . (r - r_floor), r_floor = tank min corner; for
+  g along the last axis this is sum m |g| (height above the tank floor).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .case import Case, load_case
+from .geometry import KIND_DUMMY, KIND_FLUID, KIND_WALL, Particles, build_particles
+from .native import load_core
+
+__all__ = ["Simulation"]
+
+
+class Simulation:
+    """A case and its `_core.Simulation`. Build one with `from_case`/`from_file`."""
+
+    def __init__(self, case: Case, particles: Particles, core_sim: Any):
+        self.case = case
+        self.particles = particles
+        self.core = core_sim
+        self._last_stats: dict | None = None
+        self._fluid = particles.kind == KIND_FLUID
+        self._mass = particles.density * case.l0 ** case.dim
+
+    @classmethod
+    def from_case(cls, case: Case, *, threads: int | None = None) -> "Simulation":
+        """Build the particles of `case` and hand them to the core.
+
+        threads: size of the core's thread pool. It can be set once per
+        process (before the first simulation); None leaves the core's default.
+        """
+        core = load_core()
+        if threads is not None:
+            core.set_threads(int(threads))
+        p = build_particles(case)
+        sim = core.Simulation(case.dim, p.positions, p.velocities, p.kind, p.density,
+                              p.viscosity, case.sim_params())
+        return cls(case, p, sim)
+
+    @classmethod
+    def from_file(cls, path: str | Path, **kwargs) -> "Simulation":
+        return cls.from_case(load_case(path), **kwargs)
+
+    # -- state --
+    @property
+    def time(self) -> float:
+        return float(self.core.time)
+
+    @property
+    def dt(self) -> float:
+        """Time step of the next step."""
+        return float(self.core.dt)
+
+    @property
+    def step_count(self) -> int:
+        return int(self.core.step_count)
+
+    @property
+    def num_particles(self) -> int:
+        return int(self.core.num_particles)
+
+    @property
+    def dim(self) -> int:
+        return self.case.dim
+
+    @property
+    def n0(self) -> float:
+        return float(self.core.n0)
+
+    @property
+    def last_stats(self) -> dict | None:
+        """Stats dict of the most recent step (None before the first)."""
+        return self._last_stats
+
+    # -- stepping --
+    def step(self) -> dict:
+        """One time step; returns the core's stats dict."""
+        stats = self.core.step()
+        self._last_stats = stats
+        return stats
+
+    def advance(self, t_end: float, max_wall_seconds: float | None = None) -> dict:
+        """Step until `t_end` (landing on it exactly) or until the wall-clock
+        budget is spent; returns the core's summary dict."""
+        summary = self.core.advance(float(t_end), max_wall_seconds)
+        if summary.get("last"):
+            self._last_stats = summary["last"]
+        return summary
+
+    def run(self, end: float | None = None, progress: bool = True,
+            out_dir: str | Path | None = None, quiet: bool = False):
+        """Run to `end` (default: the case's time.end) writing output to
+        `out_dir` (default: the case's output.directory). See `demps.runner.run`."""
+        from .runner import run
+
+        return run(self, end=end, out_dir=out_dir, progress=progress, quiet=quiet)
+
+    # -- arrays (copies, id order) --
+    def positions(self) -> np.ndarray:
+        return np.asarray(self.core.positions())
+
+    def velocities(self) -> np.ndarray:
+        return np.asarray(self.core.velocities())
+
+    def pressure(self) -> np.ndarray:
+        return np.asarray(self.core.pressure())
+
+    def number_density(self) -> np.ndarray:
+        """Raw n_i (see n_over_n0 for the ratio)."""
+        return np.asarray(self.core.number_density())
+
+    def n_over_n0(self) -> np.ndarray:
+        return self.number_density() / self.n0
+
+    def kind(self) -> np.ndarray:
+        return np.asarray(self.core.kind())
+
+    def free_surface(self) -> np.ndarray:
+        return np.asarray(self.core.free_surface(), dtype=bool)
+
+    def density(self) -> np.ndarray:
+        return np.asarray(self.core.density())
+
+    def material(self) -> np.ndarray:
+        """Material index per particle (into `case.materials`, file order)."""
+        return self.particles.material
+
+    def ids(self) -> np.ndarray:
+        return np.arange(self.particles.n, dtype=np.int64)
+
+    # -- diagnostics --
+    def diagnostics(self) -> dict:
+        """Scalar state for diagnostics.csv (see module docstring for energies).
+
+        dt is the step in use (that of the next step); the PPE values are the
+        last step's (0 and NaN before the first step).
+        """
+        st = self._last_stats
+        fluid = self._fluid
+        vel = self.velocities()[fluid]
+        pos = self.positions()[fluid]
+        m = self._mass[fluid]
+        speed2 = np.einsum("ij,ij->i", vel, vel)
+        dt = self.dt
+        if st:
+            max_speed = float(st["max_speed"])
+            courant = float(st["courant"])
+            ppe_it, ppe_res = int(st["ppe_iterations"]), float(st["ppe_residual"])
+        else:
+            max_speed = float(np.sqrt(speed2.max())) if len(speed2) else 0.0
+            courant = max_speed * dt / self.case.l0
+            ppe_it, ppe_res = 0, math.nan
+        g = np.asarray(self.case.gravity, dtype=np.float64)
+        floor = np.asarray(self.case.tank.min, dtype=np.float64)
+        kind = self.particles.kind
+        n_ratio = self.n_over_n0()[fluid]
+        return {
+            "time": self.time,
+            "step": self.step_count,
+            "dt": dt,
+            "max_speed": max_speed,
+            "courant": courant,
+            "ppe_iterations": ppe_it,
+            "ppe_residual": ppe_res,
+            "n_fluid": int(np.count_nonzero(kind == KIND_FLUID)),
+            "n_wall": int(np.count_nonzero(kind == KIND_WALL)),
+            "n_dummy": int(np.count_nonzero(kind == KIND_DUMMY)),
+            "n_free_surface": int(np.count_nonzero(self.free_surface())),
+            "kinetic_energy": float(0.5 * np.dot(m, speed2)),
+            "potential_energy": float(-np.dot(m, (pos - floor) @ g)),
+            "mean_n_over_n0": float(n_ratio.mean()) if len(n_ratio) else math.nan,
+        }
+
+    def __repr__(self) -> str:
+        return (f"<demps.Simulation {self.case.name!r} dim={self.dim} "
+                f"N={self.particles.n} t={self.time:.6g}>")

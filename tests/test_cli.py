@@ -1,0 +1,356 @@
+"""The `demps` command line and the run loop.
+
+Tests marked with the real core skip when `demps._core` is not built. The run
+loop and error handling are also tested against `FakeCore`, a stand-in that
+follows the `_core` API (ballistic motion, no pressure), so they run anywhere.
+"""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+try:
+    import demps
+except ImportError:  # not installed: use the source tree
+    sys.path.insert(0, str(ROOT / "python"))
+    import demps
+
+from demps import cli  # noqa: E402
+
+TINY_TOML = """\
+# A few dozen particles, for tests.
+[case]
+name = "tiny"
+dim = 2
+
+[particles]
+l0 = 0.01
+
+[time]
+end = 0.02
+dt = 1e-3
+
+[output]
+interval = 0.005
+
+[materials.water]
+density = 1000.0
+viscosity = 1e-6
+
+[geometry.tank]
+min = [0.0, 0.0]
+max = [0.06, 0.06]
+
+[[geometry.block]]
+material = "water"
+min = [0.0, 0.0]
+max = [0.04, 0.04]
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    f = tmp_path / "tiny.toml"
+    f.write_text(TINY_TOML)
+    return f
+
+
+def run_cli(*args):
+    """The real entry point in a fresh interpreter: (returncode, stdout, stderr)."""
+    env = dict(os.environ)
+    pkg_parent = str(Path(demps.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = pkg_parent + os.pathsep + env.get("PYTHONPATH", "")
+    p = subprocess.run([sys.executable, "-m", "demps", *map(str, args)], capture_output=True,
+                       text=True, env=env, timeout=600)
+    return p.returncode, p.stdout, p.stderr
+
+
+# --- a stand-in for demps._core ---------------------------------------------------
+
+PARAM_KEYS = {
+    "l0", "re_number_density", "re_laplacian", "surface_beta", "gravity", "dt",
+    "adaptive_dt", "courant_max", "dt_min", "dt_max", "collision_distance",
+    "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations",
+    "compressibility", "source_relaxation", "clamp_negative_pressure", "domain_min", "domain_max",
+}
+
+
+class FakeSimulationError(RuntimeError):
+    pass
+
+
+class FakeSim:
+    fail_at = None  # simulated time at which step() raises SimulationError
+    step_sleep = 0.0
+
+    def __init__(self, dim, positions, velocities, kind, density, viscosity, params):
+        n = len(kind)
+        assert positions.shape == (n, dim) and positions.dtype == np.float64
+        assert velocities.shape == (n, dim) and velocities.dtype == np.float64
+        assert kind.dtype == np.uint8 and density.shape == viscosity.shape == (n,)
+        unknown = set(params) - PARAM_KEYS
+        if unknown:
+            raise ValueError(f"unknown params {unknown}")
+        assert set(params) == PARAM_KEYS
+        self.dim, self.params = dim, params
+        self._x, self._v = positions.copy(), velocities.copy()
+        self._kind, self._rho = kind.copy(), density.copy()
+        self.time, self.step_count, self.dt = 0.0, 0, params["dt"]
+        self.num_particles = n
+        self.n0, self.n0_laplacian, self.lambda_laplacian = 6.5, 30.0, 2.0
+
+    def step(self, dt=None):
+        dt = self.dt if dt is None else dt
+        if self.fail_at is not None and self.time >= self.fail_at:
+            raise FakeSimulationError(f"particle 3 left the domain at t = {self.time:.4f} s")
+        time.sleep(self.step_sleep)
+        fluid = self._kind == 0
+        self._v[fluid] += dt * np.asarray(self.params["gravity"])
+        self._x[fluid] += dt * self._v[fluid]
+        self.time += dt
+        self.step_count += 1
+        vmax = float(np.abs(self._v).max())
+        return {"time": self.time, "dt": dt, "courant": vmax * dt / self.params["l0"],
+                "max_speed": vmax, "ppe_iterations": 12, "ppe_residual": 1e-9,
+                "ppe_converged": True, "n_free_surface": 3}
+
+    def advance(self, t_end, max_wall_seconds=None):
+        t0, steps, last, its = time.perf_counter(), 0, None, []
+        while self.time < t_end - 1e-12 * self.dt:
+            last = self.step(min(self.dt, t_end - self.time))
+            steps += 1
+            its.append(last["ppe_iterations"])
+            if max_wall_seconds is not None and time.perf_counter() - t0 > max_wall_seconds:
+                break
+        return {"steps": steps, "ppe_iterations_total": sum(its),
+                "ppe_iterations_max": max(its, default=0),
+                "wall_seconds": time.perf_counter() - t0, "last": last}
+
+    def positions(self):
+        return self._x.copy()
+
+    def velocities(self):
+        return self._v.copy()
+
+    def pressure(self):
+        return np.zeros(self.num_particles)
+
+    def number_density(self):
+        return np.full(self.num_particles, self.n0)
+
+    def kind(self):
+        return self._kind.copy()
+
+    def free_surface(self):
+        return np.zeros(self.num_particles, dtype=bool)
+
+    def density(self):
+        return self._rho.copy()
+
+
+@pytest.fixture
+def fake_core(monkeypatch):
+    mod = types.ModuleType("demps._core")
+    mod.Simulation = FakeSim
+    mod.SimulationError = FakeSimulationError
+    mod.version = lambda: "fake"
+    mod.threads = []
+    mod.set_threads = mod.threads.append
+    monkeypatch.setitem(sys.modules, "demps._core", mod)
+    monkeypatch.setattr(FakeSim, "fail_at", None)
+    return mod
+
+
+# --- CLI basics -------------------------------------------------------------------
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.startswith(f"demps {demps.__version__}")
+
+
+def test_bad_case_exits_2_with_one_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY_TOML.replace("dt = 1e-3", "dt = -1e-3"))
+    code, out, err = run_cli("run", bad, "--out", tmp_path / "out")
+    assert code == 2
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0] == f"demps: error: {bad}: time.dt = -0.001: must be > 0"
+
+
+def test_toml_syntax_error_exits_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY_TOML.replace("[time]", "[time"))
+    assert cli.main(["run", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"demps: error: {bad}: TOML syntax error") and "line" in err
+
+
+def test_missing_case_exits_2(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the default cases/dam_break.toml is not here
+    assert cli.main(["run"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "demps: error: case file not found: cases/dam_break.toml"
+
+
+def test_debug_shows_traceback(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY_TOML.replace("l0 = 0.01", "l0 = 0"))
+    assert cli.main(["run", str(bad), "--debug"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "particles.l0 = 0: must be > 0" in err
+
+
+def test_bad_option_exits_2(tiny):
+    code, _, err = run_cli("run", tiny, "--end", "-1")
+    assert code == 2 and "Traceback" not in err and "--end" in err
+
+
+# --- run loop against the stand-in core -----------------------------------------
+
+def test_run_with_fake_core(tiny, tmp_path, fake_core, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["run", str(tiny), "--out", str(out), "--threads", "2"]) == 0
+    assert fake_core.threads == [2]
+    std = capsys.readouterr()
+    summary = std.out.strip().splitlines()[-1]
+    assert summary.startswith("demps: completed: t = 0.02 s, 20 steps")
+    assert "steps/s" in summary and "particle-steps/s" in summary and str(out) in summary
+    # not a terminal: a line every ~10 %
+    lines = [ln for ln in std.err.splitlines() if ln.startswith("demps: t = ")]
+    assert 4 <= len(lines) <= 11 and "(100%)" in lines[-1]
+    check_run_dir(out, times=[0.0, 0.005, 0.01, 0.015, 0.02], steps=20)
+    info = json.loads((out / "run.json").read_text())
+    assert info["core_version"] == "fake" and info["ppe_iterations_max"] == 12
+    assert info["counts"]["fluid"] == 16
+    # energies: fluid at rest at t=0, falling freely afterwards
+    rows = list(csv.DictReader(open(out / "diagnostics.csv")))
+    assert float(rows[0]["kinetic_energy"]) == 0.0
+    m = 1000.0 * 0.01 ** 2
+    assert float(rows[-1]["kinetic_energy"]) == pytest.approx(
+        16 * 0.5 * m * (9.81 * 0.02) ** 2, rel=1e-9)
+    assert float(rows[0]["potential_energy"]) == pytest.approx(
+        m * 9.81 * sum((j + 0.5) * 0.01 for j in range(4)) * 4)
+
+
+def check_run_dir(out, times, steps):
+    from demps.output import read_pvd, read_vtu
+
+    entries = read_pvd(out / "particles.pvd")
+    assert [t for t, _ in entries] == pytest.approx(times)
+    assert len(list((out / "frames").glob("particles_*.vtu"))) == len(times)
+    frame = read_vtu(entries[-1][1])
+    n = frame.num_points
+    assert {"velocity", "pressure", "number_density", "kind", "free_surface", "id"} \
+        <= set(frame.point_data)
+    np.testing.assert_array_equal(frame.point_data["id"], np.arange(n))
+    rows = list(csv.DictReader(open(out / "diagnostics.csv")))
+    assert [float(r["time"]) for r in rows] == pytest.approx(times)
+    assert int(rows[-1]["n_fluid"]) + int(rows[-1]["n_wall"]) + int(rows[-1]["n_dummy"]) == n
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "completed"
+    assert info["steps"] == steps if steps is not None else info["steps"] >= len(times) - 1
+    assert info["frames"] == len(times) and info["num_particles"] == n
+    assert info["case"]["time"]["dt"] > 0 and info["demps_version"] == demps.__version__
+    for k in ("start_time", "end_time", "wall_seconds", "steps_per_second"):
+        assert info[k] is not None
+    assert (out / "case.toml").is_file()
+
+
+def test_run_end_override_and_quiet(tiny, tmp_path, fake_core, capsys):
+    out = tmp_path / "o"
+    assert cli.main(["run", str(tiny), "--out", str(out), "--end", "0.012", "--quiet"]) == 0
+    std = capsys.readouterr()
+    assert std.out == "" and std.err == ""
+    check_run_dir(out, times=[0.0, 0.005, 0.01, 0.012], steps=12)
+
+
+def test_python_api_run(tiny, tmp_path, fake_core):
+    sim = demps.Simulation.from_case(demps.load_case(tiny))
+    r = sim.run(end=0.004, out_dir=tmp_path / "api", quiet=True)
+    assert r.status == "completed" and r.steps == 4 and r.frames == 2
+    d = sim.diagnostics()
+    assert d["time"] == pytest.approx(0.004) and d["ppe_iterations"] == 12
+    assert d["mean_n_over_n0"] == 1.0 and d["n_fluid"] == 16
+    assert sim.positions().shape == (sim.num_particles, 2)
+
+
+def test_simulation_failure_exits_1(tiny, tmp_path, fake_core, capsys, monkeypatch):
+    monkeypatch.setattr(FakeSim, "fail_at", 0.0075)
+    out = tmp_path / "f"
+    assert cli.main(["run", str(tiny), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.strip().splitlines()[-1] == (
+        "demps: error: simulation failed: particle 3 left the domain at t = 0.0080 s")
+    assert "Traceback" not in err
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "failed" and "left the domain" in info["error"]
+    assert info["frames"] == 2  # t = 0 and 0.005 were written before the failure
+
+
+def test_progress_refreshes_while_slow(tiny, tmp_path, fake_core, monkeypatch):
+    # one output interval of 5 steps at 0.15 s each: advance must return early
+    monkeypatch.setattr(FakeSim, "step_sleep", 0.15)
+    calls = []
+    real = FakeSim.advance
+
+    def spy(self, t_end, max_wall_seconds=None):
+        calls.append(max_wall_seconds)
+        return real(self, t_end, max_wall_seconds)
+
+    monkeypatch.setattr(FakeSim, "advance", spy)
+    sim = demps.Simulation.from_case(demps.load_case(tiny))
+    sim.run(end=0.005, out_dir=tmp_path / "s", quiet=True)
+    assert len(calls) >= 2 and all(c == 0.5 for c in calls)
+    assert sim.time == pytest.approx(0.005)
+
+
+def test_plot_cli(tiny, tmp_path, fake_core, capsys):
+    out = tmp_path / "p"
+    assert cli.main(["run", str(tiny), "--out", str(out), "--quiet"]) == 0
+    assert cli.main(["plot", str(out), "--frames", "last", "--color", "speed"]) == 0
+    assert (out / "plots" / "speed_000004.png").is_file()
+    assert cli.main(["plot", str(out), "--frames", "9"]) == 2
+    assert "frame 9 does not exist" in capsys.readouterr().err
+    assert cli.main(["plot", str(tmp_path / "nothing")]) == 2
+
+
+def test_missing_core_is_one_clear_line(tiny, tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "demps._core", None)  # import fails
+    assert cli.main(["run", str(tiny), "--out", str(tmp_path / "x")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("demps: error: the compiled core demps._core is not available")
+    assert "maturin develop" in err and len(err.splitlines()) == 1
+    with pytest.raises(demps.CoreNotBuiltError):
+        demps.SimulationError
+
+
+def test_simulation_error_exposed(fake_core):
+    assert demps.SimulationError is FakeSimulationError
+
+
+# --- the real core ------------------------------------------------------------------
+
+def test_run_real_core(tiny, tmp_path):
+    pytest.importorskip("demps._core")
+    out = tmp_path / "real"
+    code, stdout, err = run_cli("run", tiny, "--out", out, "--end", "0.01")
+    assert code == 0, err
+    assert "Traceback" not in err
+    check_run_dir(out, times=[0.0, 0.005, 0.01], steps=None)
+    assert "demps: completed" in stdout
+    code, _, err = run_cli("plot", out, "--frames", "last")
+    assert code == 0, err
+    assert len(list((out / "plots").glob("pressure_*.png"))) == 1
