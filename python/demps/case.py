@@ -188,15 +188,15 @@ class Case:
         """Box a particle may not leave (the core raises if one does).
 
         The tank's outer wall box plus 2 l0 on every side; with an open top
-        the box reaches one more tank height above the tank top, room for
-        splashes.
+        the box reaches five more tank heights above the tank top: MPS
+        splashes can be fast, and what flies up comes down again.
         """
         t, l0 = self.tank, self.l0
         pad = (t.layers + 2) * l0
         lo = [a - pad for a in t.min]
         hi = [b + pad for b in t.max]
         if t.open_top:
-            hi[-1] = t.max[-1] + (t.max[-1] - t.min[-1]) + 2 * l0
+            hi[-1] = t.max[-1] + 5 * (t.max[-1] - t.min[-1]) + 2 * l0
         return lo, hi
 
     # -- export --

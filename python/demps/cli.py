@@ -2,6 +2,7 @@
 
     demps run [CASE] [--out DIR] [--end T] [--threads N] [--quiet]
     demps plot RUN [--color pressure|speed|kind] [--frames all|last|N,M] [--out DIR]
+    demps validate hydrostatic [--case CASE ...] [--end T] [--out DIR]
     demps --version
 
 CASE defaults to cases/dam_break.toml, relative to the working directory.
@@ -92,6 +93,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frames to plot: all, last, or numbers like 0,10,-1 (default: all)")
     p.add_argument("--out", metavar="DIR", help="where the PNGs go (default: RUN/plots)")
     p.set_defaults(func=_cmd_plot)
+
+    v = sub.add_parser("validate", parents=[debug], help="run a validation case and draw its figures",
+                       description="Run a shipped validation case, compare it with its analytic "
+                                   "solution and write figures and a JSON summary.")
+    v.add_argument("name", choices=("hydrostatic",), help="validation case")
+    v.add_argument("--case", action="append", metavar="CASE",
+                   help="case file(s) (default: cases/hydrostatic_2d.toml and cases/hydrostatic_3d.toml)")
+    v.add_argument("--end", type=_positive_float, metavar="T", help="simulated end time in s")
+    v.add_argument("--out", default="docs/figures", metavar="DIR",
+                   help="where figures and JSON go (default: docs/figures)")
+    v.add_argument("--threads", type=_positive_int, metavar="N", help="worker threads of the core")
+    v.set_defaults(func=_cmd_validate)
     return parser
 
 
@@ -111,6 +124,22 @@ def _cmd_plot(args) -> int:
     written = plot_run(args.run, color=args.color, frames=args.frames, out_dir=args.out)
     if written:
         print(f"demps: wrote {len(written)} PNG file(s) to {written[0].parent}")
+    return EXIT_OK
+
+
+def _cmd_validate(args) -> int:
+    from .case import load_case
+    from .validation import hydrostatic
+
+    cases = args.case or ["cases/hydrostatic_2d.toml", "cases/hydrostatic_3d.toml"]
+    for path in cases:
+        case = load_case(path).with_overrides(end=args.end)
+        res = hydrostatic.measure(case, threads=args.threads)
+        files = hydrostatic.plot(res, args.out)
+        print(f"demps: {res.case}: pressure L2 error {100 * res.rel_l2_error:.2f} %, "
+              f"bottom p / rho g H = {res.bottom_pressure_ratio:.3f}, spread {100 * res.pressure_spread:.1f} % of rho g H, "
+              f"rms speed {res.max_rms_speed:.3f} m/s, max displacement {res.max_displacement_l0:.1f} l0, "
+              f"wall passes {res.wall_passes} -> {files[0]}")
     return EXIT_OK
 
 

@@ -127,7 +127,8 @@ impl<const D: usize> Simulation<D> {
     fn rebuild_neighbours(&mut self) {
         let pad = Vector([self.params.l0; D]);
         let cutoff = self.params.max_radius() + self.params.neighbour_skin * self.params.l0;
-        self.ws.nl.build(&self.particles.pos, self.params.domain_min - pad, self.params.domain_max + pad, cutoff);
+        let kind = &self.particles.kind;
+        self.ws.nl.build_for(&self.particles.pos, self.params.domain_min - pad, self.params.domain_max + pad, cutoff, |i| kind[i] != Kind::Dummy);
     }
 
     /// Advance by one step of size `self.dt`.

@@ -10,7 +10,9 @@ use crate::particles::Kind;
 use crate::vector::Vector;
 use rayon::prelude::*;
 
-/// Velocity change Δu_i of each fluid particle; walls have infinite mass.
+/// Velocity change Δu_i of each fluid particle. Wall and dummy particles
+/// are obstacles of infinite mass: a fluid particle that slips between two
+/// wall particles still meets the dummy layers behind them.
 pub fn collision_impulses<const D: usize>(
     pos: &[Vector<D>],
     vel: &[Vector<D>],
@@ -29,9 +31,6 @@ pub fn collision_impulses<const D: usize>(
         }
         for &j in nl.of(i) {
             let j = j as usize;
-            if kind[j] == Kind::Dummy {
-                continue;
-            }
             let r = pos[j] - pos[i];
             let d2 = r.norm_squared();
             if d2 >= d2max || d2 == 0.0 {

@@ -11,7 +11,8 @@ use crate::vector::Vector;
 use rayon::prelude::*;
 
 /// n_i = Σ_{j≠i} w(|r_ij|, re) over all particles, dummies included
-/// (paper eq. 9).
+/// (paper eq. 9). Dummies have no neighbour list and get n = 0: their
+/// number density is never used.
 pub fn number_density<const D: usize>(pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64, out: &mut [f64]) {
     out.par_iter_mut().enumerate().for_each(|(i, n)| {
         let mut s = 0.0;

@@ -20,6 +20,13 @@ pub struct NeighbourList<const D: usize> {
 impl<const D: usize> NeighbourList<D> {
     /// Rebuild for `pos`. Buffers are reused: no allocation once warm.
     pub fn build(&mut self, pos: &[Vector<D>], lo: Vector<D>, hi: Vector<D>, cutoff: f64) {
+        self.build_for(pos, lo, hi, cutoff, |_| true);
+    }
+
+    /// Rebuild, listing neighbours only of the particles where `wanted(i)`
+    /// (all particles are still found as neighbours). Dummy particles need
+    /// no list of their own: nothing is ever summed at them.
+    pub fn build_for(&mut self, pos: &[Vector<D>], lo: Vector<D>, hi: Vector<D>, cutoff: f64, wanted: impl Fn(usize) -> bool + Sync) {
         self.cutoff = cutoff;
         self.grid.build(pos, lo, hi, cutoff);
         let r2 = cutoff * cutoff;
@@ -27,6 +34,10 @@ impl<const D: usize> NeighbourList<D> {
         self.counts.resize(pos.len(), 0);
         self.counts.par_iter_mut().enumerate().for_each(|(i, n)| {
             let mut c = 0;
+            if !wanted(i) {
+                *n = 0;
+                return;
+            }
             grid.for_each_near(&pos[i], |j| {
                 if j != i && (pos[j] - pos[i]).norm_squared() < r2 {
                     c += 1;
@@ -41,6 +52,9 @@ impl<const D: usize> NeighbourList<D> {
         (0..pos.len()).into_par_iter().for_each(|i| {
             // SAFETY: rows i occupy disjoint ranges given by the prefix sum.
             let row = unsafe { out.range(offsets[i], offsets[i + 1]) };
+            if row.is_empty() {
+                return;
+            }
             let mut k = 0;
             grid.for_each_near(&pos[i], |j| {
                 if j != i && (pos[j] - pos[i]).norm_squared() < r2 {

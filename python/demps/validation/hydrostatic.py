@@ -1,0 +1,139 @@
+"""Hydrostatic tank: pressure along the depth against p = rho g (H - z).
+
+Measured after the start-up transient (t >= settle), sampled every
+`sample` seconds:
+
+* the pressure of fluid particles binned by height (bins one l0 thick),
+  averaged over time; its relative L2 error against rho g (H - z) over the
+  lower 90 % of the column (the top bins hold surface particles at p = 0);
+* the spread: the standard deviation over time of each bin's mean, relative
+  to rho g H (the pressure noise a user sees at a fixed depth);
+* the bottom pressure (lowest bin) over time;
+* the rms and maximum speed, the largest displacement from the initial
+  lattice (units of l0), and the number of fluid particles found outside
+  the tank interior (through a wall) at any sample.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..case import Case
+from ..geometry import KIND_FLUID
+from ..simulation import Simulation
+
+
+@dataclass
+class HydrostaticResult:
+    case: str
+    dim: int
+    l0: float
+    depth: float
+    settle: float
+    end: float
+    rel_l2_error: float
+    bottom_pressure_ratio: float
+    pressure_spread: float
+    max_rms_speed: float
+    max_displacement_l0: float
+    wall_passes: int
+    max_ppe_iterations: int
+    z: list = field(default_factory=list)
+    p_mean: list = field(default_factory=list)
+    p_std: list = field(default_factory=list)
+    p_exact: list = field(default_factory=list)
+    t: list = field(default_factory=list)
+    p_bottom: list = field(default_factory=list)
+    rms_speed: list = field(default_factory=list)
+
+
+def measure(case: Case, *, settle: float | None = None, sample: float = 0.01,
+            threads: int | None = None) -> HydrostaticResult:
+    """Run `case` to its end time and measure it (see the module docstring)."""
+    end = case.time.end
+    settle = end / 2 if settle is None else settle
+    sim = Simulation.from_case(case, threads=threads)
+    fluid = sim.kind() == KIND_FLUID
+    up = case.dim - 1
+    x0 = sim.positions()[fluid]
+    floor = case.tank.min[up]
+    depth = case.fluid_height
+    nb = max(1, int(round(depth / case.l0)))
+    rho = float(sim.density()[fluid][0])
+    g = float(np.linalg.norm(case.gravity))
+    lo = np.array(case.tank.min)
+    hi = np.array(case.tank.max)
+    samples, times, bottom, rms = [], [], [], []
+    max_it, passes, disp = 0, 0, 0.0
+    t = 0.0
+    while t < end - 1e-12:
+        t = min(end, t + sample)
+        s = sim.advance(t)
+        max_it = max(max_it, s["ppe_iterations_max"])
+        r = sim.positions()[fluid]
+        u = sim.velocities()[fluid]
+        passes = max(passes, int(np.any((r < lo - 0.5 * case.l0) | (r > np.where(np.arange(case.dim) == up, np.inf, hi + 0.5 * case.l0)), axis=1).sum()))
+        disp = max(disp, float(np.linalg.norm(r - x0, axis=1).max() / case.l0))
+        speed2 = (u ** 2).sum(axis=1)
+        times.append(sim.time)
+        rms.append(float(math.sqrt(speed2.mean())))
+        b = np.clip(((r[:, up] - floor) / case.l0).astype(int), 0, nb - 1)
+        p = sim.pressure()[fluid]
+        means = np.bincount(b, weights=p, minlength=nb) / np.maximum(np.bincount(b, minlength=nb), 1)
+        bottom.append(float(means[0]))
+        if sim.time >= settle - 1e-12:
+            samples.append(means)
+    a = np.array(samples)
+    z = (np.arange(nb) + 0.5) * case.l0
+    exact = rho * g * (depth - z)
+    mean, std = a.mean(axis=0), a.std(axis=0)
+    k = max(1, int(nb * 0.9))
+    err = float(np.sqrt(((mean[:k] - exact[:k]) ** 2).sum() / (exact[:k] ** 2).sum()))
+    return HydrostaticResult(
+        case=case.name, dim=case.dim, l0=case.l0, depth=depth, settle=settle, end=end,
+        rel_l2_error=err, bottom_pressure_ratio=float(mean[0] / exact[0]),
+        pressure_spread=float(std[:k].max() / (rho * g * depth)),
+        max_rms_speed=float(max(rms[len(rms) // 2:])), max_displacement_l0=disp,
+        wall_passes=passes, max_ppe_iterations=max_it,
+        z=z.tolist(), p_mean=mean.tolist(), p_std=std.tolist(), p_exact=exact.tolist(),
+        t=times, p_bottom=bottom, rms_speed=rms)
+
+
+def plot(res: HydrostaticResult, out_dir: str | Path) -> list[Path]:
+    """Pressure profile and bottom-pressure/speed histories as PNG."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    z, m, s = np.array(res.z), np.array(res.p_mean), np.array(res.p_std)
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    ax[0].plot(res.p_exact, z, "k-", label=r"$\rho g (H - z)$")
+    ax[0].errorbar(m, z, xerr=s, fmt="o", ms=3, capsize=2, label=f"demps, mean ± std over t ≥ {res.settle:g} s")
+    ax[0].set_xlabel("pressure [Pa]")
+    ax[0].set_ylabel("height above floor [m]")
+    ax[0].set_title(f"{res.case}: relative L2 error {100 * res.rel_l2_error:.2f} %")
+    ax[0].legend(fontsize=8)
+    t = np.array(res.t)
+    ax[1].plot(t, np.array(res.p_bottom) / res.p_exact[0], label="bottom-bin pressure / exact")
+    ax[1].axhline(1.0, color="k", lw=0.8)
+    ax[1].set_xlabel("t [s]")
+    ax[1].set_ylabel("pressure ratio")
+    ax2 = ax[1].twinx()
+    ax2.plot(t, res.rms_speed, color="tab:red", lw=0.8, label="rms speed")
+    ax2.set_ylabel("rms speed [m/s]", color="tab:red")
+    ax[1].set_title("bottom pressure and velocity noise")
+    fig.tight_layout()
+    path = out / f"{res.case}.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    jpath = out / f"{res.case}.json"
+    summary = {k: v for k, v in asdict(res).items() if not isinstance(v, list)}
+    jpath.write_text(json.dumps(summary, indent=2) + "\n")
+    return [path, jpath]
