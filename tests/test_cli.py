@@ -80,7 +80,7 @@ PARAM_KEYS = {
     "l0", "re_number_density", "re_laplacian", "surface_beta", "gravity", "dt",
     "adaptive_dt", "courant_max", "dt_min", "dt_max", "collision_distance",
     "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations",
-    "compressibility", "source_relaxation", "clamp_negative_pressure", "domain_min", "domain_max",
+    "compressibility", "source_relaxation", "clamp_negative_pressure", "neighbour_skin", "domain_min", "domain_max",
 }
 
 

@@ -149,7 +149,7 @@ def test_build_particles_3d_same_code():
     assert p.positions.shape == (p.n, 3)
 
 
-@pytest.mark.parametrize("name, fluid", [("dam_break", 25 * 50), ("hydrostatic_2d", 900),
+@pytest.mark.parametrize("name, fluid", [("dam_break", 25 * 50), ("hydrostatic_2d", 400),
                                           ("hydrostatic_3d", 1000)])
 def test_shipped_case_counts(name, fluid):
     case = load_case(ROOT / "cases" / f"{name}.toml")

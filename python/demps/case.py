@@ -249,6 +249,7 @@ class Case:
             "compressibility": s["compressibility"],
             "source_relaxation": s["source_relaxation"],
             "clamp_negative_pressure": s["clamp_negative_pressure"],
+            "neighbour_skin": s["neighbour_skin"],
             "domain_min": lo,
             "domain_max": hi,
         }

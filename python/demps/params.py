@@ -156,6 +156,7 @@ SCHEMES: dict[str, dict[str, Any]] = {
         "compressibility": 0.45e-9,
         "source_relaxation": 0.2,
         "clamp_negative_pressure": True,
+        "neighbour_skin": 0.5,
     },
 }
 
@@ -239,6 +240,9 @@ PARAMS: list[Param] = [
     Param("scheme", "clamp_negative_pressure", "bool", None,
           _from_scheme("clamp_negative_pressure"),
           doc="Set negative pressures from the PPE to zero before the gradient."),
+    Param("scheme", "neighbour_skin", "float", "l0", _from_scheme("neighbour_skin"),
+          range=NON_NEGATIVE,
+          doc="Extra radius of the neighbour list, so one list built at r^n also serves r*."),
     # [particles]
     Param("particles", "l0", "float", "m", REQUIRED, range=POSITIVE,
           doc="Initial particle spacing (lattice constant). Mass m = rho l0^dim."),

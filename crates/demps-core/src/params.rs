@@ -54,9 +54,6 @@ pub struct Params<const D: usize> {
     /// A particle outside [domain_min, domain_max] has passed a wall.
     pub domain_min: Vector<D>,
     pub domain_max: Vector<D>,
-    /// Extra neighbour-list radius in units of l0, so that one list built at
-    /// r^n serves every operator of the step, also at the predicted r*.
-    pub neighbour_skin: f64,
 }
 
 impl<const D: usize> Params<D> {
@@ -74,9 +71,6 @@ impl<const D: usize> Params<D> {
             if self.time.dt_max < self.time.dt_min {
                 return input_err("dt_max", format!("= {} is below dt_min = {}", self.time.dt_max, self.time.dt_min));
             }
-        }
-        if !(self.neighbour_skin >= 0.0) {
-            return input_err("neighbour_skin", format!("= {}: must be >= 0", self.neighbour_skin));
         }
         if !self.gravity.is_finite() {
             return input_err("gravity", "must be finite");

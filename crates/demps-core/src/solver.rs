@@ -1,10 +1,10 @@
 //! The MPS time step (Koshizuka & Oka 1996; Gotoh et al. 2003, section 2):
 //!
-//! 1. explicit stage: viscosity + gravity → u*, r*            (eqs 1, 11)
+//! 1. explicit stage: viscosity + gravity → u*, r*            (eqs 6, 10)
 //! 2. particle collisions on u*, r*
-//! 3. n* and free-surface flags                               (eqs 9, 13)
-//! 4. pressure Poisson equation, solved by PCG                (eq. 12)
-//! 5. pressure correction u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ (eq. 10)
+//! 3. n* and free-surface flags                 (weight eq. 13)
+//! 4. pressure Poisson equation, solved by PCG  (Koshizuka & Oka 1996)
+//! 5. pressure correction u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ (eq. 9)
 //!
 //! [`Simulation::step`] is a function of the particle state and the
 //! parameters alone: the workspace only holds buffers, so a restarted run
@@ -126,7 +126,7 @@ impl<const D: usize> Simulation<D> {
 
     fn rebuild_neighbours(&mut self) {
         let pad = Vector([self.params.l0; D]);
-        let cutoff = self.params.max_radius() + self.params.neighbour_skin * self.params.l0;
+        let cutoff = self.params.max_radius() + self.params.scheme.neighbour_skin * self.params.l0;
         let kind = &self.particles.kind;
         self.ws.nl.build_for(&self.particles.pos, self.params.domain_min - pad, self.params.domain_max + pad, cutoff, |i| kind[i] != Kind::Dummy);
     }
@@ -186,7 +186,7 @@ impl<const D: usize> Simulation<D> {
         }
         // The list holds pairs within re + skin at r^n; if any particle moved
         // more than half the skin, pairs within re at r* could be missing.
-        let half_skin2 = (0.5 * self.params.neighbour_skin * l0).powi(2);
+        let half_skin2 = (0.5 * self.params.scheme.neighbour_skin * l0).powi(2);
         let moved_too_far = {
             let (p, old) = (&self.particles.pos, &self.ws.pos_old);
             p.par_iter().zip(old.par_iter()).any(|(a, b)| (*a - *b).norm_squared() > half_skin2)

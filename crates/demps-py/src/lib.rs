@@ -84,6 +84,7 @@ fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
     opt!(s.compressibility, "compressibility");
     opt!(s.source_relaxation, "source_relaxation");
     opt!(s.clamp_negative_pressure, "clamp_negative_pressure");
+    opt!(s.neighbour_skin, "neighbour_skin");
     let pre: String = get(d, "preconditioner")?.unwrap_or_else(|| "ic0".into());
     let dt: f64 = req(d, "dt")?;
     let p = Params {
@@ -104,7 +105,6 @@ fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
         },
         domain_min: vector::<D>(d, "domain_min")?,
         domain_max: vector::<D>(d, "domain_max")?,
-        neighbour_skin: get(d, "neighbour_skin")?.unwrap_or(0.5),
     };
     p.validate().map_err(|e| PyValueError::new_err(format!("params.{e}")))?;
     Ok(p)
@@ -318,6 +318,7 @@ fn scheme_defaults<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDi
     d.set_item("compressibility", s.compressibility)?;
     d.set_item("source_relaxation", s.source_relaxation)?;
     d.set_item("clamp_negative_pressure", s.clamp_negative_pressure)?;
+    d.set_item("neighbour_skin", s.neighbour_skin)?;
     Ok(d)
 }
 

@@ -1,7 +1,7 @@
 //! The MPS weight function and the reference values n0 and λ.
 
 /// w(r) = re/r − 1 for 0 < r < re, else 0 (Koshizuka & Oka 1996, paper
-/// eq. 9). Singular at r = 0, which keeps particles apart.
+/// eq. 13). Singular at r = 0, which keeps particles apart.
 #[inline]
 pub fn weight(r: f64, re: f64) -> f64 {
     if r < re && r > 0.0 {

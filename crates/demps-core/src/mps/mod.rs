@@ -3,13 +3,13 @@
 //!
 //! | piece | equation | module |
 //! |---|---|---|
-//! | weight w(r) = re/r − 1 | eq. (9) | [`kernel`] |
-//! | n0, λ from a full lattice | eq. (10), (11) | [`kernel`] |
-//! | number density n_i = Σ w_ij | eq. (9) | [`operators::number_density`] |
-//! | gradient ⟨∇p⟩_i | eq. (10) | [`operators::pressure_gradient`] |
-//! | Laplacian ⟨∇²u⟩_i (viscosity) | eq. (11) | [`operators::viscous_acceleration`] |
-//! | free surface n* < β n0 | eq. (13) | [`surface`] |
-//! | PPE source and matrix | eq. (12) | [`source`], [`ppe`] |
+//! | weight w(r) = re/r − 1 | eq. (13) | [`kernel`] |
+//! | n0, λ from a full lattice | λ: eq. (11) | [`kernel`] |
+//! | number density n_i = Σ w_ij | K&O 1996 | [`operators::number_density`] |
+//! | gradient ⟨∇p⟩_i | eq. (9) | [`operators::pressure_gradient`] |
+//! | Laplacian ⟨∇²u⟩_i (viscosity) | eq. (10) | [`operators::viscous_acceleration`] |
+//! | free surface n* < β n0 | K&O 1996 | [`surface`] |
+//! | PPE source and matrix | K&O 1996 | [`source`], [`ppe`] |
 //! | particle collision | Koshizuka et al. 1998 | [`collision`] |
 
 pub mod collision;

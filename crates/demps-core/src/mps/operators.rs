@@ -11,7 +11,7 @@ use crate::vector::Vector;
 use rayon::prelude::*;
 
 /// n_i = Σ_{j≠i} w(|r_ij|, re) over all particles, dummies included
-/// (paper eq. 9). Dummies have no neighbour list and get n = 0: their
+/// (Koshizuka & Oka 1996; weight of paper eq. 13). Dummies have no neighbour list and get n = 0: their
 /// number density is never used.
 pub fn number_density<const D: usize>(pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64, out: &mut [f64]) {
     out.par_iter_mut().enumerate().for_each(|(i, n)| {
@@ -23,7 +23,7 @@ pub fn number_density<const D: usize>(pos: &[Vector<D>], nl: &NeighbourList<D>, 
     });
 }
 
-/// Viscous acceleration of fluid particles (paper eq. 11 applied to u,
+/// Viscous acceleration of fluid particles (paper eq. 10,
 /// with per-particle viscosity as in the two-fluid eqs 14–16):
 /// a_i = (2d/(λ n0)) Σ_j (μ_ij/ρ_i)(u_j − u_i) w_ij, μ = ρν and μ_ij the
 /// harmonic mean. Walls take part with u = 0 (no slip); dummies do not.
@@ -73,7 +73,7 @@ pub fn harmonic_mean(a: f64, b: f64) -> f64 {
 }
 
 /// Minimum-pressure gradient of fluid particles (Koshizuka & Oka 1996; paper
-/// eq. 10 with p_i replaced by p̂_i = min over neighbours within re):
+/// eq. 9 with p_i replaced by p̂_i = min over neighbours within re):
 /// ⟨∇p⟩_i = (d/n0) Σ_j (p_j − p̂_i) r_ij w_ij / |r_ij|².
 /// Every term is repulsive, which is what keeps standard MPS stable.
 pub fn pressure_gradient<const D: usize>(

@@ -1,4 +1,4 @@
-//! Assembly of the pressure Poisson equation (paper eq. 12) as a symmetric
+//! Assembly of the pressure Poisson equation (Koshizuka & Oka 1996) as a symmetric
 //! positive definite sparse system.
 //!
 //! For every particle i that carries pressure and is not on the free

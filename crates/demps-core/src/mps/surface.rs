@@ -3,7 +3,7 @@
 use crate::particles::Kind;
 use rayon::prelude::*;
 
-/// Number-density test (paper eq. 13): particle i is on the free surface
+/// Number-density test (Koshizuka & Oka 1996): particle i is on the free surface
 /// when n*_i < β n0. Dummies carry no pressure and are never flagged.
 pub fn flag_by_number_density(kind: &[Kind], n: &[f64], beta: f64, n0: f64, out: &mut [bool]) {
     let limit = beta * n0;

@@ -9,7 +9,7 @@ use crate::params::positive;
 /// Right-hand side of the pressure Poisson equation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SourceTerm {
-    /// (1/Δt²)(n* − n0)/n0, paper eq. (12).
+    /// (1/Δt²)(n* − n0)/n0 (Koshizuka & Oka 1996).
     NumberDensity,
 }
 
@@ -24,7 +24,7 @@ pub enum Gradient {
 /// Free-surface detection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SurfaceTest {
-    /// n*_i < β n0 (paper eq. 13).
+    /// n*_i < β n0 (Koshizuka & Oka 1996).
     NumberDensity,
 }
 
@@ -49,6 +49,9 @@ pub struct Scheme {
     pub source_relaxation: f64,
     /// Set negative PPE pressures to zero before the gradient.
     pub clamp_negative_pressure: bool,
+    /// Extra neighbour-list radius in units of l0, so that one list built at
+    /// r^n serves every operator of the step, also at the predicted r*.
+    pub neighbour_skin: f64,
     pub source: SourceTerm,
     pub gradient: Gradient,
     pub surface: SurfaceTest,
@@ -71,6 +74,7 @@ impl Scheme {
             compressibility: 0.45e-9,
             source_relaxation: 0.2,
             clamp_negative_pressure: true,
+            neighbour_skin: 0.5,
             source: SourceTerm::NumberDensity,
             gradient: Gradient::MinimumPressure,
             surface: SurfaceTest::NumberDensity,
@@ -101,6 +105,9 @@ impl Scheme {
         }
         if !(self.source_relaxation > 0.0 && self.source_relaxation <= 1.0) {
             return input_err("source_relaxation", format!("= {}: must be in (0, 1]", self.source_relaxation));
+        }
+        if !(self.neighbour_skin >= 0.0 && self.neighbour_skin.is_finite()) {
+            return input_err("neighbour_skin", format!("= {}: must be >= 0", self.neighbour_skin));
         }
         if !(self.compressibility >= 0.0 && self.compressibility.is_finite()) {
             return input_err("compressibility", format!("= {}: must be >= 0", self.compressibility));
