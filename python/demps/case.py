@@ -250,6 +250,12 @@ class Case:
             "source_relaxation": s["source_relaxation"],
             "clamp_negative_pressure": s["clamp_negative_pressure"],
             "neighbour_skin": s["neighbour_skin"],
+            "surface_asymmetry": s["surface_asymmetry"],
+            "shifting": s["shifting"],
+            "source": s["source"],
+            "gradient": s["gradient"],
+            "laplacian": s["laplacian"],
+            "surface": s["surface"],
             "domain_min": lo,
             "domain_max": hi,
         }
@@ -436,6 +442,9 @@ class _Loader:
         name = given.get("name", P.lookup("scheme", "name").default)
         resolved = {"name": name, **P.SCHEMES[name]}
         resolved.update(given)
+        if resolved["laplacian"] == "higher_order" and self.dim != 2:
+            raise self.error("scheme.laplacian", "higher_order",
+                             "is 2D only: for w = re/r - 1 its kernel (3 - d) re/r^3 vanishes in 3D")
         return resolved
 
     def time(self, raw: dict) -> TimeSettings:

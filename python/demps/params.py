@@ -140,23 +140,42 @@ class Section:
 # --- scheme presets ----------------------------------------------------------
 # A scheme name supplies the defaults of the [scheme] keys; keys given
 # explicitly in [scheme] override the preset.
+# The method of Gotoh et al. 2003 / Koshizuka & Oka 1996.
+_PAPER: dict[str, Any] = {
+    "re_number_density": 2.1,
+    "re_laplacian": 4.0,
+    "surface_beta": 0.97,
+    "collision_distance": 0.5,
+    "collision_restitution": 0.2,
+    "preconditioner": "ic0",
+    "ppe_tolerance": 1e-8,
+    "ppe_max_iterations": 1000,
+    # The paper leaves these open; the values are those of the
+    # reference MPS code of Koshizuka's group (docs/physics.md).
+    "compressibility": 0.45e-9,
+    "source_relaxation": 0.2,
+    "clamp_negative_pressure": True,
+    "neighbour_skin": 0.5,
+    "surface_asymmetry": 0.2,
+    "shifting": 0.0,
+    "source": "number_density",
+    "gradient": "minimum_pressure",
+    "laplacian": "standard",
+    "surface": "number_density",
+}
+
 SCHEMES: dict[str, dict[str, Any]] = {
-    # The method of Gotoh et al. 2003 / Koshizuka & Oka 1996.
-    "paper": {
-        "re_number_density": 2.1,
-        "re_laplacian": 4.0,
-        "surface_beta": 0.97,
-        "collision_distance": 0.5,
-        "collision_restitution": 0.2,
-        "preconditioner": "ic0",
-        "ppe_tolerance": 1e-8,
-        "ppe_max_iterations": 1000,
-        # The paper leaves these open; the values are those of the
-        # reference MPS code of Koshizuka's group (docs/physics.md).
-        "compressibility": 0.45e-9,
-        "source_relaxation": 0.2,
-        "clamp_negative_pressure": True,
-        "neighbour_skin": 0.5,
+    "paper": _PAPER,
+    # Remedies of the last 15 years, each its own key (docs/physics.md).
+    "modern": {
+        **_PAPER,
+        "re_laplacian": 3.1,
+        "compressibility": 0.0,
+        "source_relaxation": 0.01,
+        "shifting": 0.01,
+        "source": "mixed",
+        "gradient": "cmps",
+        "surface": "asymmetry",
     },
 }
 
@@ -240,6 +259,33 @@ PARAMS: list[Param] = [
     Param("scheme", "clamp_negative_pressure", "bool", None,
           _from_scheme("clamp_negative_pressure"),
           doc="Set negative pressures from the PPE to zero before the gradient."),
+    Param("scheme", "source", "str", None, _from_scheme("source"),
+          choices=("number_density", "mixed"),
+          doc="PPE source: number-density deviation (Koshizuka & Oka 1996) or the mixed "
+              "HS divergence + density-error term (Khayyer & Gotoh 2009; Tanaka & Masunaga 2010).",
+          equation="mixed: (1/(n0 dt)) Dn*/Dt + gamma (n* - n0)/(n0 dt^2)"),
+    Param("scheme", "gradient", "str", None, _from_scheme("gradient"),
+          choices=("minimum_pressure", "cmps"),
+          doc="Pressure gradient: minimum-pressure form (Koshizuka & Oka 1996) or the "
+              "momentum-conserving CMPS form (Khayyer & Gotoh 2008).",
+          equation="cmps: (d/n0) sum ((p_i + p_j) - (p^_i + p^_j)) r_ij w_ij / r_ij^2"),
+    Param("scheme", "laplacian", "str", None, _from_scheme("laplacian"),
+          choices=("standard", "higher_order"),
+          doc="PPE Laplacian: standard (Koshizuka & Oka 1996) or higher order HL "
+              "(Khayyer & Gotoh 2010; 2D only).",
+          equation="HL: (1/n0) sum (p_j - p_i) re / r_ij^3"),
+    Param("scheme", "surface", "str", None, _from_scheme("surface"),
+          choices=("number_density", "asymmetry"),
+          doc="Free-surface test: n* < beta n0, or that and an asymmetric neighbourhood "
+              "(Khayyer, Gotoh & Shao 2009)."),
+    Param("scheme", "surface_asymmetry", "float", "l0", _from_scheme("surface_asymmetry"),
+          range=Range(lo=0.0, hi=1.0),
+          doc="Centroid offset of the neighbours beyond which a thinned particle is on the surface."),
+    Param("scheme", "shifting", "float", None, _from_scheme("shifting"),
+          range=Range(lo=0.0, hi=1.0),
+          doc="Particle shifting coefficient A (0: off); each step moves fluid particles by "
+              "-A l0^2 grad(n/n0), tangentially only next to the free surface (Lind et al. 2012).",
+          equation="dr_i = -A l0^2 (d/n0) sum r_ij w_ij / r_ij^2"),
     Param("scheme", "neighbour_skin", "float", "l0", _from_scheme("neighbour_skin"),
           range=NON_NEGATIVE,
           doc="Extra radius of the neighbour list, so one list built at r^n also serves r*."),

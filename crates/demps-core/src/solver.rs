@@ -5,6 +5,7 @@
 //! 3. n* and free-surface flags                 (weight eq. 13)
 //! 4. pressure Poisson equation, solved by PCG  (Koshizuka & Oka 1996)
 //! 5. pressure correction u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ (eq. 9)
+//! 6. particle shifting, when the scheme asks for it
 //!
 //! [`Simulation::step`] is a function of the particle state and the
 //! parameters alone: the workspace only holds buffers, so a restarted run
@@ -14,15 +15,16 @@ use crate::error::{input_err, Error, Result};
 use crate::linalg::{Ic0, Jacobi, Pcg, Preconditioner, SolveStats};
 use crate::mps::collision::collision_impulses;
 use crate::mps::kernel::LatticeReference;
-use crate::mps::operators::{number_density, pressure_gradient, viscous_acceleration};
-use crate::mps::ppe::{PpeInput, PressureSystem};
-use crate::mps::source::number_density_source;
-use crate::mps::surface::flag_by_number_density;
+use crate::mps::operators::{minimum_neighbour_pressure, number_density, number_density_rate, pressure_gradient, viscous_acceleration};
+use crate::mps::ppe::{LaplacianWeights, PpeInput, PressureSystem};
+use crate::mps::shifting::shift_displacements;
+use crate::mps::source::{mixed_source, number_density_source};
+use crate::mps::surface::{flag_by_asymmetry, flag_by_number_density};
 use crate::neighbour::NeighbourList;
 use crate::parallel::det_sum;
 use crate::params::{Params, Preconditioner as PrecondKind};
 use crate::particles::{Kind, Particles};
-use crate::scheme::{Gradient, SourceTerm, SurfaceTest};
+use crate::scheme::{Laplacian, SourceTerm, SurfaceTest};
 use crate::vector::Vector;
 use rayon::prelude::*;
 
@@ -47,6 +49,8 @@ struct Workspace<const D: usize> {
     nl: NeighbourList<D>,
     pos_old: Vec<Vector<D>>,
     acc: Vec<Vector<D>>,
+    /// Dn/Dt (mixed source), then p̂ (gradient): never needed at once.
+    scalar: Vec<f64>,
     system: PressureSystem,
     pcg: Pcg,
     jacobi: Jacobi,
@@ -72,6 +76,7 @@ pub struct Simulation<const D: usize> {
 impl<const D: usize> Simulation<D> {
     pub fn new(mut particles: Particles<D>, params: Params<D>) -> Result<Self> {
         params.validate()?;
+        params.scheme.validate_for_dim(D)?;
         let n = particles.len();
         for (name, len) in [
             ("velocities", particles.vel.len()),
@@ -118,10 +123,10 @@ impl<const D: usize> Simulation<D> {
     /// n and surface flags of the initial state, so that frame 0 shows them.
     fn initial_number_density(&mut self) {
         self.rebuild_neighbours();
-        let p = &mut self.particles;
         let re = self.params.scheme.re_number_density * self.params.l0;
+        let p = &mut self.particles;
         number_density(&p.pos, &self.ws.nl, re, &mut p.number_density);
-        flag_by_number_density(&p.kind, &p.number_density, self.params.scheme.surface_beta, self.reference.n0, &mut p.free_surface);
+        flag_surface(p, &self.ws.nl, &self.params.scheme, re, self.params.l0, self.reference.n0);
     }
 
     fn rebuild_neighbours(&mut self) {
@@ -210,9 +215,7 @@ impl<const D: usize> Simulation<D> {
 
         // 3. n* and the free surface.
         number_density(&p.pos, &ws.nl, re_n, &mut p.number_density);
-        match scheme.surface {
-            SurfaceTest::NumberDensity => flag_by_number_density(&p.kind, &p.number_density, scheme.surface_beta, n0, &mut p.free_surface),
-        }
+        flag_surface(p, &ws.nl, &scheme, re_n, l0, n0);
         stats.n_free_surface = p.free_surface.iter().filter(|&&s| s).count();
 
         // 4. Pressure Poisson equation.
@@ -222,13 +225,26 @@ impl<const D: usize> Simulation<D> {
             density: &p.density,
             free_surface: &p.free_surface,
             nl: &ws.nl,
-            re: re_l,
-            coeff: lap_coeff,
+            laplacian: LaplacianWeights {
+                form: scheme.laplacian,
+                re: re_l,
+                coeff: match scheme.laplacian {
+                    Laplacian::Standard => lap_coeff,
+                    Laplacian::HigherOrder => 1.0 / n0_l,
+                },
+            },
             compressibility_diag: scheme.compressibility / (dt * dt),
         };
         let nstar = &p.number_density;
+        let gamma = scheme.source_relaxation;
         match scheme.source {
-            SourceTerm::NumberDensity => ws.system.assemble(&inp, &p.pressure, |i| scheme.source_relaxation * number_density_source(nstar[i], n0, dt)),
+            SourceTerm::NumberDensity => ws.system.assemble(&inp, &p.pressure, |i| number_density_source(nstar[i], n0, dt, gamma)),
+            SourceTerm::Mixed => {
+                ws.scalar.resize(p.len(), 0.0);
+                number_density_rate(&p.pos, &p.vel, &p.kind, &ws.nl, re_n, &mut ws.scalar);
+                let dn = &ws.scalar;
+                ws.system.assemble(&inp, &p.pressure, |i| mixed_source(nstar[i], dn[i], n0, dt, gamma))
+            }
         }
         let pre: &mut dyn Preconditioner = match self.params.ppe.preconditioner {
             PrecondKind::Jacobi => &mut ws.jacobi,
@@ -243,9 +259,9 @@ impl<const D: usize> Simulation<D> {
         }
 
         // 5. Pressure correction.
-        match scheme.gradient {
-            Gradient::MinimumPressure => pressure_gradient(&p.pos, &p.kind, &p.pressure, &ws.nl, re_n, d / n0, &mut ws.acc),
-        }
+        ws.scalar.resize(p.len(), 0.0);
+        minimum_neighbour_pressure(&p.pos, &p.kind, &p.pressure, &ws.nl, re_n, &mut ws.scalar);
+        pressure_gradient(&p.pos, &p.kind, &p.pressure, &ws.scalar, &ws.nl, re_n, d / n0, scheme.gradient, &mut ws.acc);
         {
             let grad = &ws.acc;
             let rho = &p.density;
@@ -254,6 +270,13 @@ impl<const D: usize> Simulation<D> {
                 *u += du;
                 *r += du * dt;
             });
+        }
+
+        // 6. Particle shifting (positions only; velocities are carried).
+        if scheme.shifting > 0.0 {
+            shift_displacements(&p.pos, &p.kind, &p.free_surface, &ws.nl, re_n, d / n0, scheme.shifting, l0, &mut ws.acc);
+            let dr = &ws.acc;
+            p.pos.par_iter_mut().enumerate().for_each(|(i, r)| *r += dr[i]);
         }
 
         self.time += dt;
@@ -335,6 +358,14 @@ impl<const D: usize> Simulation<D> {
     /// Number of stored neighbour pairs (memory and speed diagnostics).
     pub fn neighbour_pairs(&self) -> usize {
         self.ws.nl.total()
+    }
+}
+
+/// Free-surface flags by the scheme's test.
+fn flag_surface<const D: usize>(p: &mut Particles<D>, nl: &NeighbourList<D>, s: &crate::scheme::Scheme, re: f64, l0: f64, n0: f64) {
+    match s.surface {
+        SurfaceTest::NumberDensity => flag_by_number_density(&p.kind, &p.number_density, s.surface_beta, n0, &mut p.free_surface),
+        SurfaceTest::Asymmetry => flag_by_asymmetry(&p.pos, &p.kind, &p.number_density, nl, re, s.surface_beta, n0, s.surface_asymmetry * l0, &mut p.free_surface),
     }
 }
 

@@ -2,6 +2,7 @@
 //! arrays in and out, parameters from a dict, errors as Python exceptions.
 //! The time loop stays in Rust; Python sees the state between `advance` calls.
 
+use demps_core::scheme::{Gradient, Laplacian, SourceTerm, SurfaceTest};
 use demps_core::{Kind, Params, Particles, PpeParams, Preconditioner, Scheme, Simulation as Sim, StepStats, TimeParams, Vector};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyArrayMethods};
 use pyo3::create_exception;
@@ -36,6 +37,7 @@ const PARAM_KEYS: &[&str] = &[
     "l0", "re_number_density", "re_laplacian", "surface_beta", "gravity", "dt", "adaptive_dt", "courant_max", "dt_min", "dt_max",
     "collision_distance", "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations", "compressibility",
     "source_relaxation", "clamp_negative_pressure", "domain_min", "domain_max", "neighbour_skin", "scheme",
+    "surface_asymmetry", "shifting", "source", "gradient", "laplacian", "surface",
 ];
 
 fn get<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<T>> {
@@ -85,6 +87,21 @@ fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
     opt!(s.source_relaxation, "source_relaxation");
     opt!(s.clamp_negative_pressure, "clamp_negative_pressure");
     opt!(s.neighbour_skin, "neighbour_skin");
+    opt!(s.surface_asymmetry, "surface_asymmetry");
+    opt!(s.shifting, "shifting");
+    macro_rules! piece {
+        ($field:expr, $key:literal, $ty:ty) => {
+            if let Some(v) = get::<String>(d, $key)? {
+                $field = <$ty>::parse(&v).ok_or_else(|| {
+                    PyValueError::new_err(format!("params.{}: unknown {:?}; one of {:?}", $key, v, <$ty>::NAMES))
+                })?;
+            }
+        };
+    }
+    piece!(s.source, "source", SourceTerm);
+    piece!(s.gradient, "gradient", Gradient);
+    piece!(s.laplacian, "laplacian", Laplacian);
+    piece!(s.surface, "surface", SurfaceTest);
     let pre: String = get(d, "preconditioner")?.unwrap_or_else(|| "ic0".into());
     let dt: f64 = req(d, "dt")?;
     let p = Params {
@@ -107,6 +124,7 @@ fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
         domain_max: vector::<D>(d, "domain_max")?,
     };
     p.validate().map_err(|e| PyValueError::new_err(format!("params.{e}")))?;
+    p.scheme.validate_for_dim(D).map_err(|e| PyValueError::new_err(format!("params.{e}")))?;
     Ok(p)
 }
 
@@ -319,6 +337,12 @@ fn scheme_defaults<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDi
     d.set_item("source_relaxation", s.source_relaxation)?;
     d.set_item("clamp_negative_pressure", s.clamp_negative_pressure)?;
     d.set_item("neighbour_skin", s.neighbour_skin)?;
+    d.set_item("surface_asymmetry", s.surface_asymmetry)?;
+    d.set_item("shifting", s.shifting)?;
+    d.set_item("source", s.source.name())?;
+    d.set_item("gradient", s.gradient.name())?;
+    d.set_item("laplacian", s.laplacian.name())?;
+    d.set_item("surface", s.surface.name())?;
     Ok(d)
 }
 

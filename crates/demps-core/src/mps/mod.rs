@@ -11,10 +11,17 @@
 //! | free surface n* < β n0 | K&O 1996 | [`surface`] |
 //! | PPE source and matrix | K&O 1996 | [`source`], [`ppe`] |
 //! | particle collision | Koshizuka et al. 1998 | [`collision`] |
+//! | CMPS gradient | Khayyer & Gotoh 2008 | [`operators::pressure_gradient`] |
+//! | HS divergence Dn/Dt | Khayyer & Gotoh 2009 | [`operators::number_density_rate`] |
+//! | mixed source | Tanaka & Masunaga 2010 | [`source::mixed_source`] |
+//! | HL Laplacian | Khayyer & Gotoh 2010 | [`ppe::LaplacianWeights`] |
+//! | asymmetry surface test | Khayyer et al. 2009 | [`surface::flag_by_asymmetry`] |
+//! | particle shifting | Lind et al. 2012 | [`shifting`] |
 
 pub mod collision;
 pub mod kernel;
 pub mod operators;
 pub mod ppe;
+pub mod shifting;
 pub mod source;
 pub mod surface;

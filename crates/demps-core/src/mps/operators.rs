@@ -7,6 +7,7 @@
 use super::kernel::weight;
 use crate::neighbour::NeighbourList;
 use crate::particles::Kind;
+use crate::scheme::Gradient;
 use crate::vector::Vector;
 use rayon::prelude::*;
 
@@ -72,30 +73,55 @@ pub fn harmonic_mean(a: f64, b: f64) -> f64 {
     }
 }
 
-/// Minimum-pressure gradient of fluid particles (Koshizuka & Oka 1996; paper
-/// eq. 9 with p_i replaced by p̂_i = min over neighbours within re):
-/// ⟨∇p⟩_i = (d/n0) Σ_j (p_j − p̂_i) r_ij w_ij / |r_ij|².
-/// Every term is repulsive, which is what keeps standard MPS stable.
-pub fn pressure_gradient<const D: usize>(
+/// p̂_i = min(p_i, min_j p_j) over pressure-carrying neighbours within re
+/// (Koshizuka & Oka 1996), for every particle that carries pressure.
+pub fn minimum_neighbour_pressure<const D: usize>(
     pos: &[Vector<D>],
     kind: &[Kind],
     pressure: &[f64],
     nl: &NeighbourList<D>,
     re: f64,
+    out: &mut [f64],
+) {
+    let re2 = re * re;
+    out.par_iter_mut().enumerate().for_each(|(i, m)| {
+        let mut p_min = pressure[i];
+        if kind[i].has_pressure() {
+            for &j in nl.of(i) {
+                let j = j as usize;
+                if kind[j].has_pressure() && (pos[j] - pos[i]).norm_squared() < re2 {
+                    p_min = p_min.min(pressure[j]);
+                }
+            }
+        }
+        *m = p_min;
+    });
+}
+
+/// Pressure gradient of fluid particles, with p̂ from
+/// [`minimum_neighbour_pressure`]:
+///
+/// * `MinimumPressure` (paper eq. 9 with p_i → p̂_i, Koshizuka & Oka 1996):
+///   (d/n0) Σ_j (p_j − p̂_i) r_ij w_ij/|r_ij|². Every term is repulsive,
+///   which is what keeps standard MPS stable.
+/// * `Cmps` (Khayyer & Gotoh 2008): (d/n0) Σ_j ((p_i + p_j) − (p̂_i + p̂_j))
+///   r_ij w_ij/|r_ij|², antisymmetric in i, j so that pair forces cancel.
+#[allow(clippy::too_many_arguments)]
+pub fn pressure_gradient<const D: usize>(
+    pos: &[Vector<D>],
+    kind: &[Kind],
+    pressure: &[f64],
+    p_hat: &[f64],
+    nl: &NeighbourList<D>,
+    re: f64,
     coeff: f64,
+    form: Gradient,
     out: &mut [Vector<D>],
 ) {
     out.par_iter_mut().enumerate().for_each(|(i, g)| {
         *g = Vector::zero();
         if !kind[i].moves() {
             return;
-        }
-        let mut p_min = pressure[i];
-        for &j in nl.of(i) {
-            let j = j as usize;
-            if kind[j].has_pressure() && (pos[j] - pos[i]).norm() < re {
-                p_min = p_min.min(pressure[j]);
-            }
         }
         for &j in nl.of(i) {
             let j = j as usize;
@@ -108,8 +134,147 @@ pub fn pressure_gradient<const D: usize>(
             if w == 0.0 {
                 continue;
             }
-            *g += r * ((pressure[j] - p_min) * w / d2);
+            let dp = match form {
+                Gradient::MinimumPressure => pressure[j] - p_hat[i],
+                Gradient::Cmps => (pressure[i] + pressure[j]) - (p_hat[i] + p_hat[j]),
+            };
+            *g += r * (dp * w / d2);
         }
         *g = *g * coeff;
     });
+}
+
+/// Dn_i/Dt = Σ_j w'(r_ij) (r_ij · u_ij)/r_ij = −Σ_j (re/r_ij³)(r_ij · u_ij),
+/// u_ij = u_j − u_i, over all neighbours (dummies too, as in n_i): the rate
+/// of change of the number density, whose (1/n0) multiple is −∇·u in the
+/// higher-order source of Khayyer & Gotoh (2009).
+pub fn number_density_rate<const D: usize>(pos: &[Vector<D>], vel: &[Vector<D>], kind: &[Kind], nl: &NeighbourList<D>, re: f64, out: &mut [f64]) {
+    let re2 = re * re;
+    out.par_iter_mut().enumerate().for_each(|(i, dn)| {
+        *dn = 0.0;
+        if !kind[i].has_pressure() {
+            return;
+        }
+        for &j in nl.of(i) {
+            let j = j as usize;
+            let r = pos[j] - pos[i];
+            let d2 = r.norm_squared();
+            if d2 >= re2 || d2 == 0.0 {
+                continue;
+            }
+            *dn -= re / (d2 * d2.sqrt()) * r.dot(&(vel[j] - vel[i]));
+        }
+    });
+}
+
+/// ∇C_i of the particle concentration C = n/n0 in MPS form,
+/// (d/n0) Σ_j r_ij w_ij/|r_ij|²: zero on a full lattice, pointing toward
+/// the crowded side of a disordered neighbourhood (all particles count).
+#[inline]
+pub fn concentration_gradient<const D: usize>(i: usize, pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64, coeff: f64) -> Vector<D> {
+    let mut g = Vector::zero();
+    for &j in nl.of(i) {
+        let r = pos[j as usize] - pos[i];
+        let d2 = r.norm_squared();
+        let w = weight(d2.sqrt(), re);
+        if w > 0.0 {
+            g += r * (w / d2);
+        }
+    }
+    g * coeff
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mps::kernel::LatticeReference;
+
+    /// A (2m+1)^D lattice of spacing l0 around the origin; particle 0 is the
+    /// centre.
+    fn lattice<const D: usize>(m: i64, l0: f64) -> Vec<Vector<D>> {
+        let side = (2 * m + 1) as usize;
+        let mut pts = vec![Vector::zero()];
+        for code in 0..side.pow(D as u32) {
+            let mut rest = code;
+            let mut v = Vector::<D>::zero();
+            for k in 0..D {
+                v[k] = ((rest % side) as i64 - m) as f64 * l0;
+                rest /= side;
+            }
+            if v.norm() > 0.0 {
+                pts.push(v);
+            }
+        }
+        pts
+    }
+
+    fn check_gradient_of_linear_field<const D: usize>() {
+        let l0 = 0.01;
+        let pos = lattice::<D>(5, l0);
+        let n = pos.len();
+        let kind = vec![Kind::Fluid; n];
+        let slope: Vector<D> = Vector(std::array::from_fn(|k| 1000.0 * (k as f64 + 1.0)));
+        let p: Vec<f64> = pos.iter().map(|r| 5000.0 + slope.dot(r)).collect();
+        let mut nl = NeighbourList::default();
+        nl.build(&pos, Vector([-0.1; D]), Vector([0.1; D]), 4.5 * l0);
+        let re = 2.1 * l0;
+        let n0 = LatticeReference::compute::<D>(l0, re).n0;
+        let mut p_hat = vec![0.0; n];
+        minimum_neighbour_pressure(&pos, &kind, &p, &nl, re, &mut p_hat);
+        let mut g = vec![Vector::zero(); n];
+        pressure_gradient(&pos, &kind, &p, &p_hat, &nl, re, D as f64 / n0, Gradient::MinimumPressure, &mut g);
+        // Exact at the centre of a full lattice (the p̂ offset cancels by symmetry).
+        assert!((g[0] - slope).norm() < 1e-9 * slope.norm(), "{:?} vs {:?}", g[0], slope);
+    }
+
+    #[test]
+    fn minimum_pressure_gradient_is_exact_for_a_linear_field_2d_3d() {
+        check_gradient_of_linear_field::<2>();
+        check_gradient_of_linear_field::<3>();
+    }
+
+    fn check_laplacian_of_quadratic<const D: usize>() {
+        // ∇²|r|² = 2d: the standard Laplacian is exact on a full lattice,
+        // which is what the λ correction is for.
+        let l0 = 0.01;
+        let pos = lattice::<D>(5, l0);
+        let n = pos.len();
+        let re = 4.0 * l0;
+        let r = LatticeReference::compute::<D>(l0, re);
+        let mut nl = NeighbourList::default();
+        nl.build(&pos, Vector([-0.1; D]), Vector([0.1; D]), re + l0);
+        // Viscous term with u = (|r|², 0, …) and ν = 1, ρ = 1: a = ∇²u.
+        let vel: Vec<Vector<D>> = pos.iter().map(|p| { let mut v = Vector::zero(); v[0] = p.norm_squared(); v }).collect();
+        let mut a = vec![Vector::zero(); n];
+        viscous_acceleration(&pos, &vel, &vec![Kind::Fluid; n], &vec![1.0; n], &vec![1.0; n], &nl, re, 2.0 * D as f64 / (r.lambda * r.n0), &mut a);
+        assert!((a[0][0] - 2.0 * D as f64).abs() < 1e-9, "{}", a[0][0]);
+    }
+
+    #[test]
+    fn laplacian_is_exact_for_a_quadratic_field_2d_3d() {
+        check_laplacian_of_quadratic::<2>();
+        check_laplacian_of_quadratic::<3>();
+    }
+
+    #[test]
+    fn number_density_rate_matches_finite_difference() {
+        // Dn/Dt of a uniformly expanding lattice against (n(t+h) − n(t))/h.
+        let l0 = 0.01;
+        let pos = lattice::<2>(4, l0);
+        let n = pos.len();
+        let kind = vec![Kind::Fluid; n];
+        let vel: Vec<Vector<2>> = pos.iter().map(|p| *p * 0.5).collect();
+        let re = 2.1 * l0;
+        let mut nl = NeighbourList::default();
+        nl.build(&pos, Vector([-0.1; 2]), Vector([0.1; 2]), 3.0 * l0);
+        let mut rate = vec![0.0; n];
+        number_density_rate(&pos, &vel, &kind, &nl, re, &mut rate);
+        let h = 1e-6;
+        let moved: Vec<Vector<2>> = pos.iter().zip(&vel).map(|(p, v)| *p + *v * h).collect();
+        let (mut n1, mut n2) = (vec![0.0; n], vec![0.0; n]);
+        number_density(&pos, &nl, re, &mut n1);
+        number_density(&moved, &nl, re, &mut n2);
+        let fd = (n2[0] - n1[0]) / h;
+        assert!((rate[0] - fd).abs() < 1e-4 * fd.abs(), "{} vs {}", rate[0], fd);
+    }
 }

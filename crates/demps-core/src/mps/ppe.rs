@@ -4,7 +4,9 @@
 //! For every particle i that carries pressure and is not on the free
 //! surface (an unknown):
 //!
-//!   Σ_j (a/ρ_ij) w_ij (p_i − p_j) + α p_i/Δt² = s_i,   a = 2d/(λ n0),
+//!   Σ_j (c_ij/ρ_ij) (p_i − p_j) + α p_i/Δt² = s_i,
+//!
+//! with c_ij the Laplacian pair weight ([`LaplacianWeights`]),
 //!
 //! which is −(1/ρ)⟨∇²p⟩_i written so that the matrix is symmetric (ρ_ij is
 //! a symmetric pair density) with positive diagonal and non-positive
@@ -17,6 +19,7 @@ use crate::linalg::CsrMatrix;
 use crate::neighbour::NeighbourList;
 use crate::parallel::{prefix_sum, DisjointSlice};
 use crate::particles::Kind;
+use crate::scheme::Laplacian;
 use crate::vector::Vector;
 use rayon::prelude::*;
 
@@ -42,6 +45,31 @@ pub fn pair_density(rho_i: f64, rho_j: f64) -> f64 {
     0.5 * (rho_i + rho_j)
 }
 
+/// The pair weight of the discrete Laplacian, ⟨∇²φ⟩_i = Σ_j c(r_ij)(φ_j − φ_i).
+#[derive(Clone, Copy, Debug)]
+pub struct LaplacianWeights {
+    pub form: Laplacian,
+    /// Laplacian radius [m].
+    pub re: f64,
+    /// 2d/(λ n0) (standard) or 1/n0 (higher order).
+    pub coeff: f64,
+}
+
+impl LaplacianWeights {
+    /// c(r): a w(r) (Koshizuka & Oka 1996) or re/(n0 r³) (HL, Khayyer &
+    /// Gotoh 2010); zero at and beyond re.
+    #[inline]
+    pub fn pair(&self, r: f64) -> f64 {
+        if !(r < self.re && r > 0.0) {
+            return 0.0;
+        }
+        match self.form {
+            Laplacian::Standard => self.coeff * weight(r, self.re),
+            Laplacian::HigherOrder => self.coeff * self.re / (r * r * r),
+        }
+    }
+}
+
 /// Everything the assembly reads, borrowed from the step.
 pub struct PpeInput<'a, const D: usize> {
     pub pos: &'a [Vector<D>],
@@ -49,10 +77,7 @@ pub struct PpeInput<'a, const D: usize> {
     pub density: &'a [f64],
     pub free_surface: &'a [bool],
     pub nl: &'a NeighbourList<D>,
-    /// Laplacian radius [m].
-    pub re: f64,
-    /// a = 2d/(λ n0) of the Laplacian.
-    pub coeff: f64,
+    pub laplacian: LaplacianWeights,
     /// α/Δt² (artificial compressibility; 0 for incompressible).
     pub compressibility_diag: f64,
 }
@@ -74,7 +99,7 @@ impl PressureSystem {
         }
         let rows = self.particle_of.len();
         let (row_of, particle_of) = (&self.row_of, &self.particle_of);
-        let re2 = inp.re * inp.re;
+        let re2 = inp.laplacian.re * inp.laplacian.re;
         // Pass 1: entries per row (unknown neighbours within re, + diagonal).
         self.counts.resize(rows, 0);
         self.counts.par_iter_mut().enumerate().for_each(|(r, c)| {
@@ -110,11 +135,11 @@ impl PressureSystem {
                 if !inp.kind[j].has_pressure() {
                     continue;
                 }
-                let w = weight((inp.pos[j] - inp.pos[i]).norm(), inp.re);
+                let w = inp.laplacian.pair((inp.pos[j] - inp.pos[i]).norm());
                 if w == 0.0 {
                     continue;
                 }
-                let a = inp.coeff * w / pair_density(inp.density[i], inp.density[j]);
+                let a = w / pair_density(inp.density[i], inp.density[j]);
                 diag += a;
                 if row_of[j] != NONE {
                     if diag_slot == usize::MAX && row_of[j] as usize > r {

@@ -1,16 +1,24 @@
 //! Schemes: which operator, source term and surface test an MPS step uses.
 //!
-//! A scheme is a composition of named pieces (see `crate::mps`). `paper`
-//! reproduces Koshizuka & Oka (1996) as used by Gotoh et al. (2003).
+//! A scheme is a composition of named pieces (see `crate::mps`), each also a
+//! switch of its own. `paper` reproduces Koshizuka & Oka (1996) as used by
+//! Gotoh et al. (2003); `modern` combines the remedies of the last 15 years
+//! and is the default for new cases.
 
 use crate::error::{input_err, Result};
 use crate::params::positive;
 
-/// Right-hand side of the pressure Poisson equation.
+/// Right-hand side of the pressure Poisson equation (divided by ρ, positive
+/// where the fluid is compressed).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SourceTerm {
-    /// (1/Δt²)(n* − n0)/n0 (Koshizuka & Oka 1996).
+    /// γ (n* − n0)/(n0 Δt²) (Koshizuka & Oka 1996).
     NumberDensity,
+    /// (1/(n0 Δt)) Dn*/Dt + γ (n* − n0)/(n0 Δt²): the velocity divergence in
+    /// the higher-order form of Khayyer & Gotoh (2009, HS) mixed with a small
+    /// density-error term that compensates the drift of the number density
+    /// (Tanaka & Masunaga 2010; error compensation as Khayyer & Gotoh 2011).
+    Mixed,
 }
 
 /// Discrete pressure gradient.
@@ -19,6 +27,20 @@ pub enum Gradient {
     /// (d/n0) Σ (p_j − p̂_i) r_ij w_ij/|r_ij|², p̂_i = min over neighbours
     /// (Koshizuka & Oka 1996): only repulsive, hence stable.
     MinimumPressure,
+    /// (d/n0) Σ ((p_i + p_j) − (p̂_i + p̂_j)) r_ij w_ij/|r_ij|²: antisymmetric
+    /// pair forces, so linear momentum is conserved (CMPS, Khayyer & Gotoh 2008).
+    Cmps,
+}
+
+/// Laplacian of the pressure Poisson equation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Laplacian {
+    /// (2d/(λ n0)) Σ (φ_j − φ_i) w_ij (Koshizuka & Oka 1996).
+    Standard,
+    /// (1/n0) Σ (φ_j − φ_i) (w'' + (d − 1) w'/r) = (1/n0) Σ (φ_j − φ_i) re/r³
+    /// in 2D (HL, Khayyer & Gotoh 2010). For w = re/r − 1 the bracket is
+    /// (3 − d) re/r³, zero in 3D: HL is 2D only.
+    HigherOrder,
 }
 
 /// Free-surface detection.
@@ -26,6 +48,11 @@ pub enum Gradient {
 pub enum SurfaceTest {
     /// n*_i < β n0 (Koshizuka & Oka 1996).
     NumberDensity,
+    /// n*_i < β n0 and the neighbours' weighted centroid lies more than
+    /// `surface_asymmetry` l0 away from the particle (Khayyer, Gotoh &
+    /// Shao 2009): a particle whose neighbourhood is merely thinned but
+    /// symmetric is interior, which removes spurious flags inside the fluid.
+    Asymmetry,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -37,23 +64,30 @@ pub struct Scheme {
     pub re_laplacian: f64,
     /// β of the number-density surface test.
     pub surface_beta: f64,
+    /// Centroid offset (units of l0) beyond which a thinned particle is on
+    /// the surface (`SurfaceTest::Asymmetry`).
+    pub surface_asymmetry: f64,
     /// Particles closer than this (units of l0) collide.
     pub collision_distance: f64,
     /// Restitution coefficient of the collision model.
     pub collision_restitution: f64,
     /// Artificial compressibility α [1/Pa] of the PPE (0: incompressible).
     pub compressibility: f64,
-    /// Relaxation γ of the source term, b = γ (n* − n0)/(n0 Δt²); 1 is the
-    /// plain method, values < 1 damp the pressure oscillation of standard
-    /// MPS (as in the reference code of Koshizuka's group).
+    /// γ, the weight of the density-error term of the source: the whole
+    /// source in `NumberDensity` (1 is the plain method, < 1 damps its
+    /// oscillation), the compensation term in `Mixed`.
     pub source_relaxation: f64,
     /// Set negative PPE pressures to zero before the gradient.
     pub clamp_negative_pressure: bool,
     /// Extra neighbour-list radius in units of l0, so that one list built at
     /// r^n serves every operator of the step, also at the predicted r*.
     pub neighbour_skin: f64,
+    /// Particle shifting coefficient A (0: off): δr = −A l0² ∇C, C = n/n0
+    /// (Fickian shifting, Lind et al. 2012, in MPS form).
+    pub shifting: f64,
     pub source: SourceTerm,
     pub gradient: Gradient,
+    pub laplacian: Laplacian,
     pub surface: SurfaceTest,
 }
 
@@ -69,21 +103,43 @@ impl Scheme {
             re_number_density: 2.1,
             re_laplacian: 4.0,
             surface_beta: 0.97,
+            surface_asymmetry: 0.2,
             collision_distance: 0.5,
             collision_restitution: 0.2,
             compressibility: 0.45e-9,
             source_relaxation: 0.2,
             clamp_negative_pressure: true,
             neighbour_skin: 0.5,
+            shifting: 0.0,
             source: SourceTerm::NumberDensity,
             gradient: Gradient::MinimumPressure,
+            laplacian: Laplacian::Standard,
             surface: SurfaceTest::NumberDensity,
+        }
+    }
+
+    /// Mixed HS source with density compensation, CMPS gradient,
+    /// asymmetry surface test and particle shifting; the Laplacian stays
+    /// the standard one so that the same preset works in 2D and 3D.
+    pub fn modern() -> Self {
+        Scheme {
+            name: "modern".into(),
+            re_number_density: 2.1,
+            re_laplacian: 3.1,
+            compressibility: 0.0,
+            source_relaxation: 0.01,
+            shifting: 0.01,
+            source: SourceTerm::Mixed,
+            gradient: Gradient::Cmps,
+            surface: SurfaceTest::Asymmetry,
+            ..Self::paper()
         }
     }
 
     pub fn by_name(name: &str) -> Option<Self> {
         match name {
             "paper" => Some(Self::paper()),
+            "modern" => Some(Self::modern()),
             _ => None,
         }
     }
@@ -94,18 +150,23 @@ impl Scheme {
         if self.re_number_density <= 1.0 || self.re_laplacian <= 1.0 {
             return input_err("re_number_density", "radii must exceed 1 l0 to reach the nearest neighbours");
         }
+        let unit = |name: &str, v: f64, lo_open: bool| {
+            if (if lo_open { v > 0.0 } else { v >= 0.0 }) && v <= 1.0 {
+                Ok(())
+            } else {
+                input_err(name, format!("= {v}: must be in {}0, 1]", if lo_open { "(" } else { "[" }))
+            }
+        };
         if !(self.surface_beta > 0.0 && self.surface_beta < 1.0) {
             return input_err("surface_beta", format!("= {}: must be in (0, 1)", self.surface_beta));
         }
+        unit("surface_asymmetry", self.surface_asymmetry, false)?;
         if !(self.collision_distance >= 0.0 && self.collision_distance < 1.0) {
             return input_err("collision_distance", format!("= {}: must be in [0, 1)", self.collision_distance));
         }
-        if !(0.0..=1.0).contains(&self.collision_restitution) {
-            return input_err("collision_restitution", format!("= {}: must be in [0, 1]", self.collision_restitution));
-        }
-        if !(self.source_relaxation > 0.0 && self.source_relaxation <= 1.0) {
-            return input_err("source_relaxation", format!("= {}: must be in (0, 1]", self.source_relaxation));
-        }
+        unit("collision_restitution", self.collision_restitution, false)?;
+        unit("source_relaxation", self.source_relaxation, self.source == SourceTerm::NumberDensity)?;
+        unit("shifting", self.shifting, false)?;
         if !(self.neighbour_skin >= 0.0 && self.neighbour_skin.is_finite()) {
             return input_err("neighbour_skin", format!("= {}: must be >= 0", self.neighbour_skin));
         }
@@ -114,4 +175,37 @@ impl Scheme {
         }
         Ok(())
     }
+
+    /// Checks that depend on the dimension.
+    pub fn validate_for_dim(&self, d: usize) -> Result<()> {
+        if self.laplacian == Laplacian::HigherOrder && d != 2 {
+            return input_err("laplacian", "= \"higher_order\" is 2D only: for w = re/r - 1 its kernel (3 - d) re/r^3 vanishes in 3D");
+        }
+        Ok(())
+    }
 }
+
+/// `parse`/`name`/`NAMES` of a piece, as case files spell it.
+macro_rules! named {
+    ($ty:ident { $($var:ident => $s:literal),* $(,)? }) => {
+        impl $ty {
+            pub const NAMES: &'static [&'static str] = &[$($s),*];
+            pub fn parse(s: &str) -> Option<Self> {
+                match s {
+                    $($s => Some(Self::$var),)*
+                    _ => None,
+                }
+            }
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Self::$var => $s,)*
+                }
+            }
+        }
+    };
+}
+
+named!(SourceTerm { NumberDensity => "number_density", Mixed => "mixed" });
+named!(Gradient { MinimumPressure => "minimum_pressure", Cmps => "cmps" });
+named!(Laplacian { Standard => "standard", HigherOrder => "higher_order" });
+named!(SurfaceTest { NumberDensity => "number_density", Asymmetry => "asymmetry" });

@@ -1,0 +1,55 @@
+//! Particle shifting (Fickian form of Lind et al. 2012, written with MPS
+//! operators): after each step every fluid particle moves by
+//! δr_i = −A l0² ∇C_i, C = n/n0, away from the crowded side of its
+//! neighbourhood. It keeps the particle distribution regular where the
+//! pressure solve alone lets it cluster. Next to the free surface only the
+//! tangential part is kept, so that shifting does not push particles out
+//! of the fluid.
+
+use super::kernel::weight;
+use super::operators::concentration_gradient;
+use crate::neighbour::NeighbourList;
+use crate::particles::Kind;
+use crate::vector::Vector;
+use rayon::prelude::*;
+
+/// Largest shift of one step, in units of l0: shifting corrects disorder
+/// slowly and must never move a particle across its neighbours.
+pub const MAX_SHIFT: f64 = 0.1;
+
+#[allow(clippy::too_many_arguments)]
+pub fn shift_displacements<const D: usize>(
+    pos: &[Vector<D>],
+    kind: &[Kind],
+    free_surface: &[bool],
+    nl: &NeighbourList<D>,
+    re: f64,
+    grad_coeff: f64,
+    a: f64,
+    l0: f64,
+    out: &mut [Vector<D>],
+) {
+    out.par_iter_mut().enumerate().for_each(|(i, dr)| {
+        *dr = Vector::zero();
+        if !kind[i].moves() || a == 0.0 {
+            return;
+        }
+        let g = concentration_gradient(i, pos, nl, re, grad_coeff);
+        let mut d = g * (-a * l0 * l0);
+        let near_surface = free_surface[i]
+            || nl.of(i).iter().any(|&j| {
+                let j = j as usize;
+                free_surface[j] && weight((pos[j] - pos[i]).norm(), re) > 0.0
+            });
+        let gn = g.norm();
+        if near_surface && gn > 0.0 {
+            let n = g * (1.0 / gn);
+            d -= n * d.dot(&n);
+        }
+        let len = d.norm();
+        if len > MAX_SHIFT * l0 {
+            d = d * (MAX_SHIFT * l0 / len);
+        }
+        *dr = d;
+    });
+}
