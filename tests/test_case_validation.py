@@ -61,6 +61,7 @@ CORE_PARAM_KEYS = {
     "adaptive_dt", "courant_max", "dt_min", "dt_max", "collision_distance",
     "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations",
     "compressibility", "source_relaxation", "clamp_negative_pressure", "neighbour_skin", "domain_min", "domain_max",
+    "escape_height", "surface_asymmetry", "shifting", "gradient_correction", "source", "gradient", "laplacian", "surface",
 }
 
 

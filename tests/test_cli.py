@@ -81,6 +81,7 @@ PARAM_KEYS = {
     "adaptive_dt", "courant_max", "dt_min", "dt_max", "collision_distance",
     "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations",
     "compressibility", "source_relaxation", "clamp_negative_pressure", "neighbour_skin", "domain_min", "domain_max",
+    "escape_height", "surface_asymmetry", "shifting", "gradient_correction", "source", "gradient", "laplacian", "surface",
 }
 
 
@@ -258,7 +259,7 @@ def check_run_dir(out, times, steps):
     np.testing.assert_array_equal(frame.point_data["id"], np.arange(n))
     rows = list(csv.DictReader(open(out / "diagnostics.csv")))
     assert [float(r["time"]) for r in rows] == pytest.approx(times)
-    assert int(rows[-1]["n_fluid"]) + int(rows[-1]["n_wall"]) + int(rows[-1]["n_dummy"]) == n
+    assert int(rows[-1]["n_fluid"]) + int(rows[-1]["n_wall"]) + int(rows[-1]["n_dummy"]) + int(rows[-1]["n_lost"]) == n
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "completed"
     assert info["steps"] == steps if steps is not None else info["steps"] >= len(times) - 1

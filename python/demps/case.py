@@ -252,12 +252,15 @@ class Case:
             "neighbour_skin": s["neighbour_skin"],
             "surface_asymmetry": s["surface_asymmetry"],
             "shifting": s["shifting"],
+            "gradient_correction": s["gradient_correction"],
             "source": s["source"],
             "gradient": s["gradient"],
             "laplacian": s["laplacian"],
             "surface": s["surface"],
             "domain_min": lo,
             "domain_max": hi,
+            # Spray leaving an open tank above its walls is removed, not fatal.
+            "escape_height": self.tank.max[-1] if self.tank.open_top else math.inf,
         }
 
 

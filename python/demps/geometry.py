@@ -29,12 +29,14 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["KIND_FLUID", "KIND_WALL", "KIND_DUMMY", "KIND_NAMES", "Particles",
+__all__ = ["KIND_FLUID", "KIND_WALL", "KIND_DUMMY", "KIND_LOST", "KIND_NAMES", "Particles",
            "lattice_counts", "lattice", "block_positions", "tank_particles",
            "build_particles"]
 
 KIND_FLUID, KIND_WALL, KIND_DUMMY = 0, 1, 2
-KIND_NAMES = {KIND_FLUID: "fluid", KIND_WALL: "wall", KIND_DUMMY: "dummy"}
+#: set by the core for spray that left an open tank above its walls
+KIND_LOST = 3
+KIND_NAMES = {KIND_FLUID: "fluid", KIND_WALL: "wall", KIND_DUMMY: "dummy", KIND_LOST: "lost"}
 
 
 @dataclass

@@ -40,7 +40,7 @@ __all__ = ["VTK_VERTEX", "DIAGNOSTICS_COLUMNS", "VtuFrame", "write_vtu", "read_v
 VTK_VERTEX = 1
 
 DIAGNOSTICS_COLUMNS = ("time", "dt", "max_speed", "courant", "ppe_iterations",
-                       "ppe_residual", "n_fluid", "n_wall", "n_dummy", "n_free_surface",
+                       "ppe_residual", "n_fluid", "n_wall", "n_dummy", "n_lost", "n_free_surface",
                        "kinetic_energy", "potential_energy", "mean_n_over_n0")
 
 _VTK_TYPES = {

@@ -158,6 +158,7 @@ _PAPER: dict[str, Any] = {
     "neighbour_skin": 0.5,
     "surface_asymmetry": 0.2,
     "shifting": 0.0,
+    "gradient_correction": False,
     "source": "number_density",
     "gradient": "minimum_pressure",
     "laplacian": "standard",
@@ -171,10 +172,10 @@ SCHEMES: dict[str, dict[str, Any]] = {
         **_PAPER,
         "re_laplacian": 3.1,
         "compressibility": 0.0,
-        "source_relaxation": 0.01,
+        "source_relaxation": 0.05,
         "shifting": 0.01,
+        "gradient_correction": True,
         "source": "mixed",
-        "gradient": "cmps",
         "surface": "asymmetry",
     },
 }
@@ -269,6 +270,10 @@ PARAMS: list[Param] = [
           doc="Pressure gradient: minimum-pressure form (Koshizuka & Oka 1996) or the "
               "momentum-conserving CMPS form (Khayyer & Gotoh 2008).",
           equation="cmps: (d/n0) sum ((p_i + p_j) - (p^_i + p^_j)) r_ij w_ij / r_ij^2"),
+    Param("scheme", "gradient_correction", "bool", None, _from_scheme("gradient_correction"),
+          doc="Multiply the pressure gradient by the correction matrix C_i, exact for linear "
+              "fields on disordered particles (Khayyer & Gotoh 2011).",
+          equation="C_i = [(1/n0) sum w_ij r_ij r_ij^T / r_ij^2]^-1"),
     Param("scheme", "laplacian", "str", None, _from_scheme("laplacian"),
           choices=("standard", "higher_order"),
           doc="PPE Laplacian: standard (Koshizuka & Oka 1996) or higher order HL "

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .case import Case, load_case
-from .geometry import KIND_DUMMY, KIND_FLUID, KIND_WALL, Particles, build_particles
+from .geometry import KIND_DUMMY, KIND_FLUID, KIND_LOST, KIND_WALL, Particles, build_particles
 from .native import load_core
 
 __all__ = ["Simulation"]
@@ -36,7 +36,6 @@ class Simulation:
         self.particles = particles
         self.core = core_sim
         self._last_stats: dict | None = None
-        self._fluid = particles.kind == KIND_FLUID
         self._mass = particles.density * case.l0 ** case.dim
 
     @classmethod
@@ -153,7 +152,8 @@ class Simulation:
         last step's (0 and NaN before the first step).
         """
         st = self._last_stats
-        fluid = self._fluid
+        kind = self.kind()
+        fluid = kind == KIND_FLUID
         vel = self.velocities()[fluid]
         pos = self.positions()[fluid]
         m = self._mass[fluid]
@@ -169,7 +169,6 @@ class Simulation:
             ppe_it, ppe_res = 0, math.nan
         g = np.asarray(self.case.gravity, dtype=np.float64)
         floor = np.asarray(self.case.tank.min, dtype=np.float64)
-        kind = self.particles.kind
         n_ratio = self.n_over_n0()[fluid]
         return {
             "time": self.time,
@@ -182,6 +181,7 @@ class Simulation:
             "n_fluid": int(np.count_nonzero(kind == KIND_FLUID)),
             "n_wall": int(np.count_nonzero(kind == KIND_WALL)),
             "n_dummy": int(np.count_nonzero(kind == KIND_DUMMY)),
+            "n_lost": int(np.count_nonzero(kind == KIND_LOST)),
             "n_free_surface": int(np.count_nonzero(self.free_surface())),
             "kinetic_energy": float(0.5 * np.dot(m, speed2)),
             "potential_energy": float(-np.dot(m, (pos - floor) @ g)),

@@ -25,7 +25,7 @@ impl fmt::Display for Error {
             ),
             Error::LeftDomain { particle, position, time, step } => write!(
                 f,
-                "particle {particle} left the domain at {position:?}, t = {time:.6e} s (step {step}): it passed through a wall or flew out of the open top"
+                "particle {particle} left the domain at {position:?}, t = {time:.6e} s (step {step}): it passed through a wall"
             ),
             Error::Courant { courant, limit, max_speed, particle, time, step } => write!(
                 f,

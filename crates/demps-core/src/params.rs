@@ -54,6 +54,10 @@ pub struct Params<const D: usize> {
     /// A particle outside [domain_min, domain_max] has passed a wall.
     pub domain_min: Vector<D>,
     pub domain_max: Vector<D>,
+    /// A fluid particle that leaves the domain above this height (along the
+    /// last axis: spray over the walls of an open tank) is removed from the
+    /// run instead of stopping it. Infinity: never.
+    pub escape_height: f64,
 }
 
 impl<const D: usize> Params<D> {

@@ -18,6 +18,9 @@ pub enum Kind {
     /// Fixed; only counted in the number density, so that wall particles
     /// near the boundary see a full neighbourhood (Koshizuka & Oka 1996).
     Dummy = 2,
+    /// Spray that left the domain above the walls: removed from every
+    /// interaction and frozen where it left (counted, not an error).
+    Lost = 3,
 }
 
 impl Kind {
@@ -26,13 +29,19 @@ impl Kind {
             0 => Some(Kind::Fluid),
             1 => Some(Kind::Wall),
             2 => Some(Kind::Dummy),
+            3 => Some(Kind::Lost),
             _ => None,
         }
     }
     /// Takes part in the pressure solve and pressure gradient.
     #[inline]
     pub fn has_pressure(self) -> bool {
-        self != Kind::Dummy
+        matches!(self, Kind::Fluid | Kind::Wall)
+    }
+    /// Present in the neighbourhood of others.
+    #[inline]
+    pub fn interacts(self) -> bool {
+        self != Kind::Lost
     }
     #[inline]
     pub fn moves(self) -> bool {

@@ -15,7 +15,7 @@ use crate::error::{input_err, Error, Result};
 use crate::linalg::{Ic0, Jacobi, Pcg, Preconditioner, SolveStats};
 use crate::mps::collision::collision_impulses;
 use crate::mps::kernel::LatticeReference;
-use crate::mps::operators::{minimum_neighbour_pressure, number_density, number_density_rate, pressure_gradient, viscous_acceleration};
+use crate::mps::operators::{apply_correction, gradient_correction, minimum_neighbour_pressure, number_density, number_density_rate, pressure_gradient, viscous_acceleration};
 use crate::mps::ppe::{LaplacianWeights, PpeInput, PressureSystem};
 use crate::mps::shifting::shift_displacements;
 use crate::mps::source::{mixed_source, number_density_source};
@@ -39,6 +39,8 @@ pub struct StepStats {
     pub max_speed: f64,
     pub ppe: SolveStats,
     pub n_free_surface: usize,
+    /// Particles that left the domain above `escape_height` in this step.
+    pub n_lost: usize,
     /// The neighbour list had to be rebuilt at r* (skin exceeded).
     pub rebuilt_at_prediction: bool,
 }
@@ -51,6 +53,7 @@ struct Workspace<const D: usize> {
     acc: Vec<Vector<D>>,
     /// Dn/Dt (mixed source), then p̂ (gradient): never needed at once.
     scalar: Vec<f64>,
+    correction: Vec<[Vector<D>; D]>,
     system: PressureSystem,
     pcg: Pcg,
     jacobi: Jacobi,
@@ -133,7 +136,14 @@ impl<const D: usize> Simulation<D> {
         let pad = Vector([self.params.l0; D]);
         let cutoff = self.params.max_radius() + self.params.scheme.neighbour_skin * self.params.l0;
         let kind = &self.particles.kind;
-        self.ws.nl.build_for(&self.particles.pos, self.params.domain_min - pad, self.params.domain_max + pad, cutoff, |i| kind[i] != Kind::Dummy);
+        self.ws.nl.build_for(
+            &self.particles.pos,
+            self.params.domain_min - pad,
+            self.params.domain_max + pad,
+            cutoff,
+            |i| kind[i].has_pressure(),
+            |j| kind[j].interacts(),
+        );
     }
 
     /// Advance by one step of size `self.dt`.
@@ -262,6 +272,12 @@ impl<const D: usize> Simulation<D> {
         ws.scalar.resize(p.len(), 0.0);
         minimum_neighbour_pressure(&p.pos, &p.kind, &p.pressure, &ws.nl, re_n, &mut ws.scalar);
         pressure_gradient(&p.pos, &p.kind, &p.pressure, &ws.scalar, &ws.nl, re_n, d / n0, scheme.gradient, &mut ws.acc);
+        if scheme.gradient_correction {
+            ws.correction.resize(p.len(), [Vector::zero(); D]);
+            gradient_correction(&p.pos, &p.kind, &ws.nl, re_n, n0, &mut ws.correction);
+            let c = &ws.correction;
+            ws.acc.par_iter_mut().enumerate().for_each(|(i, g)| *g = apply_correction(&c[i], *g));
+        }
         {
             let grad = &ws.acc;
             let rho = &p.density;
@@ -282,6 +298,7 @@ impl<const D: usize> Simulation<D> {
         self.time += dt;
         self.step_count += 1;
         stats.time = self.time;
+        stats.n_lost = self.remove_escaped();
         self.check_state()?;
         let (vmax, imax) = self.max_speed();
         stats.max_speed = vmax;
@@ -304,6 +321,21 @@ impl<const D: usize> Simulation<D> {
         (v2.sqrt(), p.id.get(i).copied().unwrap_or(0))
     }
 
+    /// Spray that left the domain above the walls becomes `Kind::Lost`.
+    fn remove_escaped(&mut self) -> usize {
+        let (params, p) = (&self.params, &mut self.particles);
+        let mut n = 0;
+        for i in 0..p.len() {
+            if p.kind[i].moves() && outside(&p.pos[i], params) && p.pos[i][D - 1] > params.escape_height {
+                p.kind[i] = Kind::Lost;
+                p.vel[i] = Vector::zero();
+                p.pressure[i] = 0.0;
+                n += 1;
+            }
+        }
+        n
+    }
+
     fn check_state(&self) -> Result<()> {
         let p = &self.particles;
         let bad = |field: &'static str, i: usize| Error::NonFinite { field, particle: p.id[i], time: self.time, step: self.step_count };
@@ -316,7 +348,7 @@ impl<const D: usize> Simulation<D> {
         if let Some(i) = (0..p.len()).into_par_iter().find_first(|&i| !p.pressure[i].is_finite()) {
             return Err(bad("pressure", i));
         }
-        if let Some(i) = (0..p.len()).into_par_iter().find_first(|&i| outside(&p.pos[i], &self.params)) {
+        if let Some(i) = (0..p.len()).into_par_iter().find_first(|&i| p.kind[i].interacts() && outside(&p.pos[i], &self.params)) {
             return Err(Error::LeftDomain { particle: p.id[i], position: p.pos[i].0.to_vec(), time: self.time, step: self.step_count });
         }
         Ok(())

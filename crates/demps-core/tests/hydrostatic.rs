@@ -61,6 +61,7 @@ fn tank<const D: usize>(nx: usize, nz: usize, l0: f64) -> (Particles<D>, Params<
                     time: TimeParams { dt: 1e-3, adaptive: false, courant_max: 0.2, dt_min: 1e-6, dt_max: 1e-3 },
                     domain_min: Vector([lo as f64 * l0; D]),
                     domain_max: Vector([(hi_h.max(top) + 1) as f64 * l0; D]),
+                    escape_height: f64::INFINITY,
                 };
                 params.gravity[D - 1] = -9.81;
                 return (p, params);

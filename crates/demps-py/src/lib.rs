@@ -37,7 +37,7 @@ const PARAM_KEYS: &[&str] = &[
     "l0", "re_number_density", "re_laplacian", "surface_beta", "gravity", "dt", "adaptive_dt", "courant_max", "dt_min", "dt_max",
     "collision_distance", "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations", "compressibility",
     "source_relaxation", "clamp_negative_pressure", "domain_min", "domain_max", "neighbour_skin", "scheme",
-    "surface_asymmetry", "shifting", "source", "gradient", "laplacian", "surface",
+    "escape_height", "surface_asymmetry", "shifting", "gradient_correction", "source", "gradient", "laplacian", "surface",
 ];
 
 fn get<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<T>> {
@@ -89,6 +89,7 @@ fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
     opt!(s.neighbour_skin, "neighbour_skin");
     opt!(s.surface_asymmetry, "surface_asymmetry");
     opt!(s.shifting, "shifting");
+    opt!(s.gradient_correction, "gradient_correction");
     macro_rules! piece {
         ($field:expr, $key:literal, $ty:ty) => {
             if let Some(v) = get::<String>(d, $key)? {
@@ -122,6 +123,7 @@ fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
         },
         domain_min: vector::<D>(d, "domain_min")?,
         domain_max: vector::<D>(d, "domain_max")?,
+        escape_height: get(d, "escape_height")?.unwrap_or(f64::INFINITY),
     };
     p.validate().map_err(|e| PyValueError::new_err(format!("params.{e}")))?;
     p.scheme.validate_for_dim(D).map_err(|e| PyValueError::new_err(format!("params.{e}")))?;
@@ -171,6 +173,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &StepStats) -> PyResult<Bound<'py, PyDict
     d.set_item("ppe_residual", s.ppe.relative_residual)?;
     d.set_item("ppe_converged", s.ppe.converged)?;
     d.set_item("n_free_surface", s.n_free_surface)?;
+    d.set_item("n_lost", s.n_lost)?;
     Ok(d)
 }
 
@@ -339,6 +342,7 @@ fn scheme_defaults<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDi
     d.set_item("neighbour_skin", s.neighbour_skin)?;
     d.set_item("surface_asymmetry", s.surface_asymmetry)?;
     d.set_item("shifting", s.shifting)?;
+    d.set_item("gradient_correction", s.gradient_correction)?;
     d.set_item("source", s.source.name())?;
     d.set_item("gradient", s.gradient.name())?;
     d.set_item("laplacian", s.laplacian.name())?;

@@ -144,6 +144,93 @@ pub fn pressure_gradient<const D: usize>(
     });
 }
 
+/// Gradient correction matrices (Khayyer & Gotoh 2011, after Randles &
+/// Libersky 1996): C_i = [(1/n0) Σ_j w_ij r_ij ⊗ r_ij / |r_ij|²]⁻¹ over
+/// pressure-carrying neighbours, so that the corrected gradient
+/// (1/n0) C_i Σ_j (p_j − p̂_i) r_ij w_ij/|r_ij|² is exact for linear fields
+/// however disordered the particles are. On a full lattice C_i = d I, the
+/// standard operator. Where the neighbourhood is one-sided (free surface)
+/// the matrix is near-singular: there C_i = d I is kept (the test is
+/// det M_i ≥ ½ det M_lattice).
+pub fn gradient_correction<const D: usize>(pos: &[Vector<D>], kind: &[Kind], nl: &NeighbourList<D>, re: f64, n0: f64, out: &mut [[Vector<D>; D]]) {
+    let d = D as f64;
+    let det_lattice = d.powi(-(D as i32));
+    out.par_iter_mut().enumerate().for_each(|(i, c)| {
+        let mut m = [[0.0; D]; D];
+        if kind[i].moves() {
+            for &j in nl.of(i) {
+                let j = j as usize;
+                if !kind[j].has_pressure() {
+                    continue;
+                }
+                let r = pos[j] - pos[i];
+                let d2 = r.norm_squared();
+                let w = weight(d2.sqrt(), re);
+                if w == 0.0 {
+                    continue;
+                }
+                for a in 0..D {
+                    for b in 0..D {
+                        m[a][b] += w * r[a] * r[b] / (d2 * n0);
+                    }
+                }
+            }
+        }
+        *c = match invert(m) {
+            Some((inv, det)) if det >= 0.5 * det_lattice => std::array::from_fn(|a| Vector(inv[a])),
+            _ => std::array::from_fn(|a| {
+                let mut row = Vector::zero();
+                row[a] = d;
+                row
+            }),
+        };
+    });
+}
+
+/// Inverse and determinant of a small matrix (Gauss–Jordan with partial
+/// pivoting); None when singular.
+fn invert<const D: usize>(mut m: [[f64; D]; D]) -> Option<([[f64; D]; D], f64)> {
+    let mut inv = [[0.0; D]; D];
+    for (k, row) in inv.iter_mut().enumerate() {
+        row[k] = 1.0;
+    }
+    let mut det = 1.0;
+    for col in 0..D {
+        let piv = (col..D).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs()))?;
+        if m[piv][col].abs() < 1e-300 {
+            return None;
+        }
+        if piv != col {
+            m.swap(piv, col);
+            inv.swap(piv, col);
+            det = -det;
+        }
+        let p = m[col][col];
+        det *= p;
+        for k in 0..D {
+            m[col][k] /= p;
+            inv[col][k] /= p;
+        }
+        for r in 0..D {
+            if r != col {
+                let f = m[r][col];
+                for k in 0..D {
+                    m[r][k] -= f * m[col][k];
+                    inv[r][k] -= f * inv[col][k];
+                }
+            }
+        }
+    }
+    Some((inv, det))
+}
+
+/// g ← C g for the rows of C (the corrected gradient is (1/d) C times the
+/// standard one, since the standard one carries the factor d/n0).
+#[inline]
+pub fn apply_correction<const D: usize>(c: &[Vector<D>; D], g: Vector<D>) -> Vector<D> {
+    Vector(std::array::from_fn(|a| c[a].dot(&g) / D as f64))
+}
+
 /// Dn_i/Dt = Σ_j w'(r_ij) (r_ij · u_ij)/r_ij = −Σ_j (re/r_ij³)(r_ij · u_ij),
 /// u_ij = u_j − u_i, over all neighbours (dummies too, as in n_i): the rate
 /// of change of the number density, whose (1/n0) multiple is −∇·u in the
@@ -225,6 +312,35 @@ mod tests {
         pressure_gradient(&pos, &kind, &p, &p_hat, &nl, re, D as f64 / n0, Gradient::MinimumPressure, &mut g);
         // Exact at the centre of a full lattice (the p̂ offset cancels by symmetry).
         assert!((g[0] - slope).norm() < 1e-9 * slope.norm(), "{:?} vs {:?}", g[0], slope);
+    }
+
+    #[test]
+    fn corrected_gradient_is_exact_for_a_linear_field_on_disordered_particles() {
+        let l0 = 0.01;
+        let mut pos = lattice::<2>(5, l0);
+        let mut s = 7u64;
+        for p in pos.iter_mut().skip(1) {
+            for k in 0..2 {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                p[k] += ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.3 * l0;
+            }
+        }
+        let n = pos.len();
+        let kind = vec![Kind::Fluid; n];
+        let slope = Vector([3000.0, -9810.0]);
+        let p: Vec<f64> = pos.iter().map(|r| 5000.0 + slope.dot(r)).collect();
+        let mut nl = NeighbourList::default();
+        nl.build(&pos, Vector([-0.1; 2]), Vector([0.1; 2]), 3.0 * l0);
+        let re = 2.1 * l0;
+        let n0 = LatticeReference::compute::<2>(l0, re).n0;
+        // Standard gradient with p̂ = p_i (no offset): (d/n0) Σ (p_j − p_i)…
+        let mut g = vec![Vector::zero(); n];
+        pressure_gradient(&pos, &kind, &p, &p, &nl, re, 2.0 / n0, Gradient::MinimumPressure, &mut g);
+        let mut c = vec![[Vector::zero(); 2]; n];
+        gradient_correction(&pos, &kind, &nl, re, n0, &mut c);
+        let corrected = apply_correction(&c[0], g[0]);
+        assert!((corrected - slope).norm() < 1e-9 * slope.norm(), "{corrected:?}");
+        assert!((g[0] - slope).norm() > 1e-3 * slope.norm(), "disorder should spoil the plain operator");
     }
 
     #[test]

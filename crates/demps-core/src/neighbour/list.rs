@@ -20,13 +20,22 @@ pub struct NeighbourList<const D: usize> {
 impl<const D: usize> NeighbourList<D> {
     /// Rebuild for `pos`. Buffers are reused: no allocation once warm.
     pub fn build(&mut self, pos: &[Vector<D>], lo: Vector<D>, hi: Vector<D>, cutoff: f64) {
-        self.build_for(pos, lo, hi, cutoff, |_| true);
+        self.build_for(pos, lo, hi, cutoff, |_| true, |_| true);
     }
 
     /// Rebuild, listing neighbours only of the particles where `wanted(i)`
-    /// (all particles are still found as neighbours). Dummy particles need
-    /// no list of their own: nothing is ever summed at them.
-    pub fn build_for(&mut self, pos: &[Vector<D>], lo: Vector<D>, hi: Vector<D>, cutoff: f64, wanted: impl Fn(usize) -> bool + Sync) {
+    /// and only neighbours j where `present(j)`. Dummy particles need no
+    /// list of their own (nothing is ever summed at them); lost particles
+    /// are neither listed nor anyone's neighbour.
+    pub fn build_for(
+        &mut self,
+        pos: &[Vector<D>],
+        lo: Vector<D>,
+        hi: Vector<D>,
+        cutoff: f64,
+        wanted: impl Fn(usize) -> bool + Sync,
+        present: impl Fn(usize) -> bool + Sync,
+    ) {
         self.cutoff = cutoff;
         self.grid.build(pos, lo, hi, cutoff);
         let r2 = cutoff * cutoff;
@@ -39,7 +48,7 @@ impl<const D: usize> NeighbourList<D> {
                 return;
             }
             grid.for_each_near(&pos[i], |j| {
-                if j != i && (pos[j] - pos[i]).norm_squared() < r2 {
+                if j != i && (pos[j] - pos[i]).norm_squared() < r2 && present(j) {
                     c += 1;
                 }
             });
@@ -57,7 +66,7 @@ impl<const D: usize> NeighbourList<D> {
             }
             let mut k = 0;
             grid.for_each_near(&pos[i], |j| {
-                if j != i && (pos[j] - pos[i]).norm_squared() < r2 {
+                if j != i && (pos[j] - pos[i]).norm_squared() < r2 && present(j) {
                     row[k] = j as u32;
                     k += 1;
                 }

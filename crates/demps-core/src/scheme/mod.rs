@@ -85,6 +85,9 @@ pub struct Scheme {
     /// Particle shifting coefficient A (0: off): δr = −A l0² ∇C, C = n/n0
     /// (Fickian shifting, Lind et al. 2012, in MPS form).
     pub shifting: f64,
+    /// Multiply the gradient by the correction matrix C_i (Khayyer & Gotoh
+    /// 2011), exact for linear pressure fields on disordered particles.
+    pub gradient_correction: bool,
     pub source: SourceTerm,
     pub gradient: Gradient,
     pub laplacian: Laplacian,
@@ -111,6 +114,7 @@ impl Scheme {
             clamp_negative_pressure: true,
             neighbour_skin: 0.5,
             shifting: 0.0,
+            gradient_correction: false,
             source: SourceTerm::NumberDensity,
             gradient: Gradient::MinimumPressure,
             laplacian: Laplacian::Standard,
@@ -118,19 +122,22 @@ impl Scheme {
         }
     }
 
-    /// Mixed HS source with density compensation, CMPS gradient,
-    /// asymmetry surface test and particle shifting; the Laplacian stays
-    /// the standard one so that the same preset works in 2D and 3D.
+    /// Mixed HS source with density compensation (γ = 0.05), corrected
+    /// minimum-pressure gradient, asymmetry surface test and particle
+    /// shifting. The Laplacian stays the standard one so that the preset
+    /// works in 2D and 3D; CMPS is not the default because on a still tank
+    /// it leaves the pressure far from hydrostatic (docs/validation.md).
     pub fn modern() -> Self {
         Scheme {
             name: "modern".into(),
             re_number_density: 2.1,
             re_laplacian: 3.1,
             compressibility: 0.0,
-            source_relaxation: 0.01,
+            source_relaxation: 0.05,
             shifting: 0.01,
+            gradient_correction: true,
             source: SourceTerm::Mixed,
-            gradient: Gradient::Cmps,
+            gradient: Gradient::MinimumPressure,
             surface: SurfaceTest::Asymmetry,
             ..Self::paper()
         }
