@@ -152,13 +152,19 @@ impl<const D: usize> Simulation<D> {
         self.step_with(dt)
     }
 
-    /// Step until `t_end` (the last step shortened to land on it) or until
+    /// Step until `t_end` (the steps before it evened out to land on it) or until
     /// `max_wall` seconds have passed. Returns the number of steps taken.
     pub fn advance(&mut self, t_end: f64, max_wall: Option<f64>, mut on_step: impl FnMut(&StepStats)) -> Result<u64> {
         let start = std::time::Instant::now();
         let mut steps = 0;
         while t_end - self.time > 1e-9 * self.dt {
-            let dt = self.dt.min(t_end - self.time);
+            // Spread the remaining time over whole steps no longer than dt, so
+            // that landing on t_end never takes a sliver of a step: the
+            // density term of the source scales as 1/Δt², and a step of
+            // 1e-3 Δt would kick the particles by (density error) l0/Δt.
+            let remaining = t_end - self.time;
+            let n = (remaining / self.dt - 1e-9).ceil().max(1.0);
+            let dt = remaining / n;
             let s = self.step_with(dt)?;
             on_step(&s);
             steps += 1;

@@ -1,0 +1,190 @@
+"""Dam break against Martin & Moyce (1952), as in Koshizuka & Oka (1996).
+
+A water column a wide and 2a high collapses in a tank 4a long. Compared
+with the measurements (shared reference data, n² = 2):
+
+* surge front Z = x_front / a against T = t sqrt(2 g / a) (Table 2);
+* residual column height H = h / (2a) at the back wall against
+  tau = t sqrt(g / a) (Table 6).
+
+Definitions (robust against spray):
+
+* front: the largest x of a fluid particle that has at least
+  `MIN_NEIGHBOURS` fluid neighbours within 2.1 l0 and lies below a/2 (the
+  leading edge of the tongue on the floor, not a droplet ahead of it);
+* residual height: the largest y of such a connected fluid particle within
+  2 l0 of the back wall.
+
+The mean relative deviation of the front is taken over the measured points
+with T in [0.8, 3.1] (at T = 3.3 the measured front, Z = 4.11, is beyond the
+4a tank of the simulation). Also measured: fluid particles found inside a
+wall (counted), the fluid volume from the number density
+V/V0 = mean of n0/n_i over interior fluid particles, and the pressure of
+the downstream wall near the floor (mean over wall particles below 0.1 a).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..case import Case, load_case
+from ..geometry import KIND_FLUID, KIND_WALL
+from ..simulation import Simulation
+
+MIN_NEIGHBOURS = 3
+T_WINDOW = (0.8, 3.1)
+REFERENCE = "reference/validation"
+
+
+def _read_reference(path: Path) -> np.ndarray:
+    rows = [ln for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
+    return np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
+
+
+def reference_dir() -> Path:
+    """The shared reference data: beside the repository (../shared) or in
+    DEMPS_REFERENCE."""
+    import os
+
+    env = os.environ.get("DEMPS_REFERENCE")
+    for cand in ([Path(env)] if env else []) + [Path("../shared") / REFERENCE, Path("shared") / REFERENCE]:
+        if cand.is_dir():
+            return cand
+    raise FileNotFoundError("Martin & Moyce reference data not found: set DEMPS_REFERENCE to the "
+                            "folder holding martin_moyce1952_table2_n2_2_front.csv")
+
+
+@dataclass
+class DamBreakResult:
+    scheme: str
+    resolution: int
+    l0: float
+    particles: int
+    steps: int
+    wall_seconds: float
+    front_mean_deviation: float
+    wall_passes: int
+    lost: int
+    volume_min: float
+    volume_max: float
+    wall_pressure_peak: float
+    T: list = field(default_factory=list)
+    Z: list = field(default_factory=list)
+    tau: list = field(default_factory=list)
+    H: list = field(default_factory=list)
+    t: list = field(default_factory=list)
+    volume: list = field(default_factory=list)
+    wall_pressure: list = field(default_factory=list)
+    snapshots: dict = field(default_factory=dict)
+
+
+def case_for(base: Case | str | Path, scheme: str, resolution: int, end: float) -> Case:
+    """The shipped dam-break case at a / l0 = `resolution` with `scheme`."""
+    import tomllib
+
+    path = Path(base if not isinstance(base, Case) else base.source)
+    d = tomllib.loads(path.read_text())
+    a = d["geometry"]["block"][0]["max"][0] - d["geometry"]["block"][0]["min"][0]
+    d["particles"]["l0"] = a / resolution
+    d["scheme"] = {"name": scheme}
+    d["time"]["end"] = end
+    d["case"]["name"] = f"dam_break_{scheme}_{resolution}"
+    return Case.from_dict(d, source=str(path))
+
+
+def _neighbour_counts(pos: np.ndarray, r: float) -> np.ndarray:
+    """Number of other points within r of each point (cell binning)."""
+    counts = np.zeros(len(pos), dtype=np.int64)
+    if len(pos) == 0:
+        return counts
+    cell = np.floor(pos / r).astype(np.int64)
+    cells: dict[tuple, list] = {}
+    for idx, c in enumerate(map(tuple, cell)):
+        cells.setdefault(c, []).append(idx)
+    for (cx, cy), members in cells.items():
+        cand = [j for dx in (-1, 0, 1) for dy in (-1, 0, 1) for j in cells.get((cx + dx, cy + dy), ())]
+        d2 = ((pos[cand][None, :, :] - pos[members][:, None, :]) ** 2).sum(axis=-1)
+        counts[members] = np.count_nonzero(d2 < r * r, axis=1) - 1
+    return counts
+
+
+def measure(case: Case, *, sample: float = 0.005, snapshot_T=(1.0, 2.0, 3.0),
+            threads: int | None = None) -> DamBreakResult:
+    import time as _time
+
+    block = case.blocks[0]
+    a = block.max[0] - block.min[0]
+    x_back = case.tank.min[0]
+    x_far = case.tank.max[0]
+    g = float(np.linalg.norm(case.gravity))
+    l0 = case.l0
+    sim = Simulation.from_case(case, threads=threads)
+    kind0 = sim.kind()
+    n_fluid0 = int(np.count_nonzero(kind0 == KIND_FLUID))
+    pos0 = sim.positions()
+    right_wall = (kind0 == KIND_WALL) & (pos0[:, 0] > x_far) & (pos0[:, 0] < x_far + l0) & (pos0[:, 1] < 0.1 * a + l0)
+    res = DamBreakResult(scheme=case.scheme["name"], resolution=int(round(a / l0)), l0=l0,
+                         particles=sim.num_particles, steps=0, wall_seconds=0.0,
+                         front_mean_deviation=math.nan, wall_passes=0, lost=0,
+                         volume_min=math.nan, volume_max=math.nan, wall_pressure_peak=0.0)
+    lo = np.array(case.tank.min) - 0.5 * l0
+    hi = np.array(case.tank.max) + 0.5 * l0
+    wanted_T = list(snapshot_T)
+    t0 = _time.perf_counter()
+    t = 0.0
+    vols = []
+    while t < case.time.end - 1e-12:
+        t = min(case.time.end, t + sample)
+        s = sim.advance(t)
+        res.steps += s["steps"]
+        kind = sim.kind()
+        fl = kind == KIND_FLUID
+        x = sim.positions()[fl]
+        inside_wall = (x[:, 0] < lo[0]) | (x[:, 0] > hi[0]) | (x[:, 1] < lo[1])
+        res.wall_passes = max(res.wall_passes, int(np.count_nonzero(inside_wall)))
+        conn = _neighbour_counts(x, 2.1 * l0) >= MIN_NEIGHBOURS
+        low = conn & (x[:, 1] < 0.5 * a)
+        T = sim.time * math.sqrt(2 * g / a)
+        res.T.append(T)
+        res.Z.append(float((x[low, 0].max() - x_back) / a) if low.any() else math.nan)
+        back = conn & (x[:, 0] < x_back + 2 * l0)
+        res.tau.append(sim.time * math.sqrt(g / a))
+        res.H.append(float(x[back, 1].max() / (2 * a)) if back.any() else 0.0)
+        nn = sim.n_over_n0()[fl]
+        interior = ~sim.free_surface()[fl]
+        vol = float(np.mean(1.0 / nn[interior])) * np.count_nonzero(fl) / n_fluid0 if interior.any() else math.nan
+        res.t.append(sim.time)
+        res.volume.append(vol)
+        pw = float(sim.pressure()[right_wall].mean()) if right_wall.any() else 0.0
+        res.wall_pressure.append(pw)
+        while wanted_T and T >= wanted_T[0] - 1e-9:
+            res.snapshots[f"{wanted_T.pop(0):g}"] = x.tolist()
+    res.wall_seconds = _time.perf_counter() - t0
+    res.lost = int(np.count_nonzero(sim.kind() == 3))
+    Tm, Zm = _reference_front()
+    Tw = np.array(res.T)
+    Zs = np.array(res.Z)
+    sel = (Tm >= T_WINDOW[0]) & (Tm <= T_WINDOW[1])
+    Zsim = np.interp(Tm[sel], Tw, Zs)
+    res.front_mean_deviation = float(np.mean(np.abs(Zsim - Zm[sel]) / Zm[sel]))
+    # Volume after impact on the far wall (front reaches it).
+    hit = np.argmax(Zs >= (x_far - x_back) / a - 0.5 * l0 / a) if np.any(Zs >= (x_far - x_back) / a - 0.5 * l0 / a) else len(Zs)
+    v = np.array(res.volume[hit:]) if hit < len(Zs) else np.array(res.volume)
+    res.volume_min, res.volume_max = float(np.nanmin(v)), float(np.nanmax(v))
+    res.wall_pressure_peak = float(max(res.wall_pressure))
+    return res
+
+
+def _reference_front():
+    r = _read_reference(reference_dir() / "martin_moyce1952_table2_n2_2_front.csv")
+    return r[:, 0], r[:, 1]
+
+
+def _reference_height():
+    r = _read_reference(reference_dir() / "martin_moyce1952_table6_n2_2_height.csv")
+    return r[:, 0], r[:, 1]
