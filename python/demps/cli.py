@@ -2,7 +2,7 @@
 
     demps run [CASE] [--out DIR] [--end T] [--threads N] [--quiet]
     demps plot RUN [--color pressure|speed|kind] [--frames all|last|N,M] [--out DIR]
-    demps validate hydrostatic [--case CASE ...] [--end T] [--out DIR]
+    demps validate [hydrostatic|dam_break|all] [--schemes paper,modern] [--resolutions 25,50,100]
     demps --version
 
 CASE defaults to cases/dam_break.toml, relative to the working directory.
@@ -94,15 +94,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="where the PNGs go (default: RUN/plots)")
     p.set_defaults(func=_cmd_plot)
 
-    v = sub.add_parser("validate", parents=[debug], help="run a validation case and draw its figures",
-                       description="Run a shipped validation case, compare it with its analytic "
-                                   "solution and write figures and a JSON summary.")
-    v.add_argument("name", choices=("hydrostatic",), help="validation case")
-    v.add_argument("--case", action="append", metavar="CASE",
-                   help="case file(s) (default: cases/hydrostatic_2d.toml and cases/hydrostatic_3d.toml)")
-    v.add_argument("--end", type=_positive_float, metavar="T", help="simulated end time in s")
-    v.add_argument("--out", default="docs/figures", metavar="DIR",
-                   help="where figures and JSON go (default: docs/figures)")
+    v = sub.add_parser("validate", parents=[debug], help="run validation cases and write docs/validation.md",
+                       description="Run shipped validation cases for the paper and modern schemes, "
+                                   "compare with analytic solutions or measurements, write figures "
+                                   "to docs/figures and the tables into docs/validation.md.")
+    v.add_argument("name", nargs="?", choices=("hydrostatic", "dam_break", "all"), default="all")
+    v.add_argument("--schemes", default="paper,modern", metavar="A,B", help="schemes to run (default: paper,modern)")
+    v.add_argument("--resolutions", default="25,50,100", metavar="N,M",
+                   help="dam break: a/l0 values (default: 25,50,100)")
+    v.add_argument("--end", type=_positive_float, metavar="T", help="simulated end time in s (hydrostatic)")
+    v.add_argument("--out", default="docs/figures", metavar="DIR", help="figures (default: docs/figures)")
+    v.add_argument("--doc", default="docs/validation.md", metavar="FILE",
+                   help="markdown file whose tables are rewritten (default: docs/validation.md)")
     v.add_argument("--threads", type=_positive_int, metavar="N", help="worker threads of the core")
     v.set_defaults(func=_cmd_validate)
     return parser
@@ -128,18 +131,36 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from .case import load_case
-    from .validation import hydrostatic
+    from pathlib import Path
 
-    cases = args.case or ["cases/hydrostatic_2d.toml", "cases/hydrostatic_3d.toml"]
-    for path in cases:
-        case = load_case(path).with_overrides(end=args.end)
-        res = hydrostatic.measure(case, threads=args.threads)
-        files = hydrostatic.plot(res, args.out)
-        print(f"demps: {res.case}: pressure L2 error {100 * res.rel_l2_error:.2f} %, "
-              f"bottom p / rho g H = {res.bottom_pressure_ratio:.3f}, spread {100 * res.pressure_spread:.1f} % of rho g H, "
-              f"rms speed {res.max_rms_speed:.3f} m/s, max displacement {res.max_displacement_l0:.1f} l0, "
-              f"wall passes {res.wall_passes} -> {files[0]}")
+    from .case import load_case
+    from .validation import dam_break, hydrostatic
+
+    schemes = [x.strip() for x in args.schemes.split(",") if x.strip()]
+    doc = Path(args.doc)
+    if args.name in ("hydrostatic", "all"):
+        results = []
+        for path in ("cases/hydrostatic_2d.toml", "cases/hydrostatic_3d.toml"):
+            for scheme in schemes:
+                case = hydrostatic.with_scheme(load_case(path).with_overrides(end=args.end), scheme)
+                res = hydrostatic.measure(case, threads=args.threads)
+                hydrostatic.plot(res, args.out)
+                results.append(res)
+                print(f"demps: {res.case} ({scheme}): pressure L2 error {100 * res.rel_l2_error:.2f} %, "
+                      f"bottom {res.bottom_pressure_ratio:.3f}, rms speed {res.max_rms_speed:.3f} m/s")
+        dam_break.write_section(doc, "hydrostatic", hydrostatic.table(results))
+    if args.name in ("dam_break", "all"):
+        results = []
+        for n in [int(x) for x in args.resolutions.split(",") if x.strip()]:
+            for scheme in schemes:
+                case = dam_break.case_for("cases/dam_break.toml", scheme, n, end=0.6)
+                res = dam_break.measure(case, threads=args.threads)
+                results.append(res)
+                print(f"demps: dam break ({scheme}, a/l0 = {n}): front deviation "
+                      f"{100 * res.front_mean_deviation:.1f} %, wall passes {res.wall_passes}")
+        dam_break.plot(results, args.out)
+        dam_break.write_section(doc, "dam_break", dam_break.table(results))
+    print(f"demps: wrote figures to {args.out} and tables to {doc}")
     return EXIT_OK
 
 

@@ -220,7 +220,7 @@ PARAMS: list[Param] = [
     Param("case", "description", "str", None, "",
           doc="Free text: what the case shows."),
     # [scheme]
-    Param("scheme", "name", "str", None, "paper", choices=tuple(SCHEMES),
+    Param("scheme", "name", "str", None, "modern", choices=tuple(SCHEMES),
           doc="Preset that supplies the defaults of the other [scheme] keys."),
     Param("scheme", "re_number_density", "float", "l0", _from_scheme("re_number_density"),
           range=Range(lo=1.0, lo_open=True),

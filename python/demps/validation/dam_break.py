@@ -188,3 +188,80 @@ def _reference_front():
 def _reference_height():
     r = _read_reference(reference_dir() / "martin_moyce1952_table6_n2_2_height.csv")
     return r[:, 0], r[:, 1]
+
+
+def plot(results: list[DamBreakResult], out_dir: str | Path) -> list[Path]:
+    """Front and residual height against Martin & Moyce, free-surface
+    snapshots, and the downstream-wall pressure, for all runs."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    Tm, Zm = _reference_front()
+    taum, Hm = _reference_height()
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    ax[0].plot(Tm, Zm, "ko", label="Martin & Moyce 1952")
+    ax[1].plot(taum, Hm, "ko", label="Martin & Moyce 1952")
+    for r in results:
+        lab = f"{r.scheme}, a/l0 = {r.resolution}"
+        ls = "-" if r.scheme == "modern" else "--"
+        ax[0].plot(r.T, r.Z, ls, label=f"{lab} ({100 * r.front_mean_deviation:.1f} %)")
+        ax[1].plot(r.tau, r.H, ls, label=lab)
+        ax[2].plot(r.t, np.array(r.wall_pressure) / 1000.0, ls, lw=0.8, label=lab)
+    ax[0].axvspan(*T_WINDOW, color="0.93", zorder=0)
+    ax[0].set(xlabel=r"$T = t\sqrt{2g/a}$", ylabel=r"$Z = x_{front}/a$", title="surge front (grey: compared range)", xlim=(0, 3.6), ylim=(1, 4.2))
+    ax[1].set(xlabel=r"$\tau = t\sqrt{g/a}$", ylabel=r"$H = h/(2a)$", title="residual column height", xlim=(0, max(r.tau[-1] for r in results) + 0.2))
+    ax[2].set(xlabel="t [s]", ylabel="p [kPa]", title="downstream wall, below 0.1 a")
+    for a_ in ax:
+        a_.legend(fontsize=7)
+    fig.tight_layout()
+    paths = [out / "dam_break_front.png"]
+    fig.savefig(paths[0], dpi=110)
+    plt.close(fig)
+    # Free-surface shapes.
+    keys = sorted({k for r in results for k in r.snapshots}, key=float)
+    fig, ax = plt.subplots(len(results), len(keys), figsize=(4 * len(keys), 1.6 * len(results) + 0.6), squeeze=False)
+    for i, r in enumerate(results):
+        for j, k in enumerate(keys):
+            a_ = ax[i][j]
+            if k in r.snapshots:
+                x = np.array(r.snapshots[k])
+                a_.scatter(x[:, 0], x[:, 1], s=max(0.3, 60.0 / r.resolution ** 1.3), c="tab:blue")
+            a_.set_aspect("equal")
+            a_.set_xlim(0, 0.8)
+            a_.set_ylim(0, 0.45)
+            a_.set_title(f"{r.scheme}, a/l0 = {r.resolution}, T = {k}", fontsize=8)
+            a_.tick_params(labelsize=6)
+    fig.tight_layout()
+    paths.append(out / "dam_break_shapes.png")
+    fig.savefig(paths[1], dpi=110)
+    plt.close(fig)
+    summary = [{k: v for k, v in asdict(r).items() if not isinstance(v, (list, dict))} for r in results]
+    paths.append(out / "dam_break.json")
+    paths[-1].write_text(json.dumps(summary, indent=2) + "\n")
+    return paths
+
+
+def table(results: list[DamBreakResult]) -> str:
+    """Markdown table of the runs."""
+    rows = ["| scheme | a/l0 | particles | front deviation, T in [0.8, 3.1] | wall passes | lost | V/V0 after impact | peak wall p [kPa] | steps | run time [s] |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        rows.append(f"| {r.scheme} | {r.resolution} | {r.particles} | {100 * r.front_mean_deviation:.1f} % | {r.wall_passes} | {r.lost} | "
+                    f"{r.volume_min:.4f} – {r.volume_max:.4f} | {r.wall_pressure_peak / 1000:.1f} | {r.steps} | {r.wall_seconds:.0f} |")
+    return "\n".join(rows)
+
+
+def write_section(doc: Path, name: str, text: str) -> None:
+    """Replace the text between `<!-- BEGIN name -->` and `<!-- END name -->`
+    in `doc` (appending the markers if absent)."""
+    begin, end = f"<!-- BEGIN {name} -->", f"<!-- END {name} -->"
+    s = doc.read_text() if doc.exists() else ""
+    block = f"{begin}\n{text}\n{end}"
+    if begin in s and end in s:
+        s = s[: s.index(begin)] + block + s[s.index(end) + len(end):]
+    else:
+        s = s.rstrip("\n") + "\n\n" + block + "\n"
+    doc.write_text(s)

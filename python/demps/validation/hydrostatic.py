@@ -9,6 +9,8 @@ Measured after the start-up transient (t >= settle), sampled every
 * the spread: the standard deviation over time of each bin's mean, relative
   to rho g H (the pressure noise a user sees at a fixed depth);
 * the bottom pressure (lowest bin) over time;
+* interior particles (deeper than 2.5 l0) flagged as free surface, the
+  most at any sample after settling;
 * the rms and maximum speed, the largest displacement from the initial
   lattice (units of l0), and the number of fluid particles found outside
   the tank interior (through a wall) at any sample.
@@ -31,6 +33,7 @@ from ..simulation import Simulation
 @dataclass
 class HydrostaticResult:
     case: str
+    scheme: str
     dim: int
     l0: float
     depth: float
@@ -43,6 +46,7 @@ class HydrostaticResult:
     max_displacement_l0: float
     wall_passes: int
     max_ppe_iterations: int
+    spurious_surface: int
     z: list = field(default_factory=list)
     p_mean: list = field(default_factory=list)
     p_std: list = field(default_factory=list)
@@ -69,7 +73,7 @@ def measure(case: Case, *, settle: float | None = None, sample: float = 0.01,
     lo = np.array(case.tank.min)
     hi = np.array(case.tank.max)
     samples, times, bottom, rms = [], [], [], []
-    max_it, passes, disp = 0, 0, 0.0
+    max_it, passes, disp, spurious = 0, 0, 0.0, 0
     t = 0.0
     while t < end - 1e-12:
         t = min(end, t + sample)
@@ -80,6 +84,10 @@ def measure(case: Case, *, settle: float | None = None, sample: float = 0.01,
         passes = max(passes, int(np.any((r < lo - 0.5 * case.l0) | (r > np.where(np.arange(case.dim) == up, np.inf, hi + 0.5 * case.l0)), axis=1).sum()))
         disp = max(disp, float(np.linalg.norm(r - x0, axis=1).max() / case.l0))
         speed2 = (u ** 2).sum(axis=1)
+        # Interior particles flagged as free surface: deeper than 2.5 l0.
+        deep = (r[:, up] - floor) < depth - 2.5 * case.l0
+        if sim.time >= settle - 1e-12:
+            spurious = max(spurious, int(np.count_nonzero(deep & sim.free_surface()[fluid])))
         times.append(sim.time)
         rms.append(float(math.sqrt(speed2.mean())))
         b = np.clip(((r[:, up] - floor) / case.l0).astype(int), 0, nb - 1)
@@ -95,11 +103,11 @@ def measure(case: Case, *, settle: float | None = None, sample: float = 0.01,
     k = max(1, int(nb * 0.9))
     err = float(np.sqrt(((mean[:k] - exact[:k]) ** 2).sum() / (exact[:k] ** 2).sum()))
     return HydrostaticResult(
-        case=case.name, dim=case.dim, l0=case.l0, depth=depth, settle=settle, end=end,
+        case=case.name, scheme=case.scheme["name"], dim=case.dim, l0=case.l0, depth=depth, settle=settle, end=end,
         rel_l2_error=err, bottom_pressure_ratio=float(mean[0] / exact[0]),
         pressure_spread=float(std[:k].max() / (rho * g * depth)),
         max_rms_speed=float(max(rms[len(rms) // 2:])), max_displacement_l0=disp,
-        wall_passes=passes, max_ppe_iterations=max_it,
+        wall_passes=passes, max_ppe_iterations=max_it, spurious_surface=spurious,
         z=z.tolist(), p_mean=mean.tolist(), p_std=std.tolist(), p_exact=exact.tolist(),
         t=times, p_bottom=bottom, rms_speed=rms)
 
@@ -118,7 +126,7 @@ def plot(res: HydrostaticResult, out_dir: str | Path) -> list[Path]:
     ax[0].errorbar(m, z, xerr=s, fmt="o", ms=3, capsize=2, label=f"demps, mean ± std over t ≥ {res.settle:g} s")
     ax[0].set_xlabel("pressure [Pa]")
     ax[0].set_ylabel("height above floor [m]")
-    ax[0].set_title(f"{res.case}: relative L2 error {100 * res.rel_l2_error:.2f} %")
+    ax[0].set_title(f"{res.case} ({res.scheme}): relative L2 error {100 * res.rel_l2_error:.2f} %")
     ax[0].legend(fontsize=8)
     t = np.array(res.t)
     ax[1].plot(t, np.array(res.p_bottom) / res.p_exact[0], label="bottom-bin pressure / exact")
@@ -130,10 +138,30 @@ def plot(res: HydrostaticResult, out_dir: str | Path) -> list[Path]:
     ax2.set_ylabel("rms speed [m/s]", color="tab:red")
     ax[1].set_title("bottom pressure and velocity noise")
     fig.tight_layout()
-    path = out / f"{res.case}.png"
+    path = out / f"{res.case}_{res.scheme}.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    jpath = out / f"{res.case}.json"
+    jpath = out / f"{res.case}_{res.scheme}.json"
     summary = {k: v for k, v in asdict(res).items() if not isinstance(v, list)}
     jpath.write_text(json.dumps(summary, indent=2) + "\n")
     return [path, jpath]
+
+
+def with_scheme(case: Case, scheme: str) -> Case:
+    """`case` with its [scheme] replaced by the named preset."""
+    import tomllib
+    from pathlib import Path as _P
+
+    d = tomllib.loads(_P(case.source).read_text())
+    d["scheme"] = {"name": scheme}
+    d["time"]["end"] = case.time.end
+    return Case.from_dict(d, source=case.source)
+
+
+def table(results: list[HydrostaticResult]) -> str:
+    rows = ["| case | scheme | end | binned p L2 error | bottom p / rho g H | spread (std / rho g H) | rms speed | max displacement | spurious interior surface flags | wall passes |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        rows.append(f"| {r.case} | {r.scheme} | {r.end:g} s | {100 * r.rel_l2_error:.2f} % | {r.bottom_pressure_ratio:.3f} | "
+                    f"{100 * r.pressure_spread:.1f} % | {r.max_rms_speed:.3f} m/s | {r.max_displacement_l0:.1f} l0 | {r.spurious_surface} | {r.wall_passes} |")
+    return "\n".join(rows)
