@@ -56,13 +56,7 @@ min = [0.0, 0.0]
 max = [0.05, 0.05]
 """
 
-CORE_PARAM_KEYS = {
-    "l0", "re_number_density", "re_laplacian", "surface_beta", "gravity", "dt",
-    "adaptive_dt", "courant_max", "dt_min", "dt_max", "collision_distance",
-    "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations",
-    "compressibility", "source_relaxation", "clamp_negative_pressure", "neighbour_skin", "domain_min", "domain_max",
-    "escape_height", "surface_asymmetry", "shifting", "gradient_correction", "source", "gradient", "laplacian", "surface",
-}
+from core_api import CORE_PARAM_KEYS  # noqa: E402
 
 
 def case_with(**changes):

@@ -180,6 +180,8 @@ impl<const D: usize> Simulation<D> {
     fn step_with(&mut self, dt: f64) -> Result<StepStats> {
         let l0 = self.params.l0;
         let d = D as f64;
+        // A copy of plain values (no allocation): the step borrows the
+        // particles mutably while it reads the scheme.
         let scheme = self.params.scheme.clone();
         let re_n = scheme.re_number_density * l0;
         let re_l = scheme.re_laplacian * l0;

@@ -350,6 +350,12 @@ fn scheme_defaults<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
+/// Every key `Simulation(params=…)` accepts.
+#[pyfunction]
+fn param_keys() -> Vec<&'static str> {
+    PARAM_KEYS.to_vec()
+}
+
 #[pyfunction]
 fn threads() -> usize {
     rayon::current_num_threads()
@@ -366,6 +372,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(set_threads, m)?)?;
     m.add_function(wrap_pyfunction!(threads, m)?)?;
     m.add_function(wrap_pyfunction!(scheme_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(param_keys, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     Ok(())

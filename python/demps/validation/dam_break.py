@@ -19,7 +19,8 @@ The mean relative deviation of the front is taken over the measured points
 with T in [0.8, 3.1] (at T = 3.3 the measured front, Z = 4.11, is beyond the
 4a tank of the simulation). Also measured: fluid particles found inside a
 wall (counted), the fluid volume from the number density
-V/V0 = mean of n0/n_i over interior fluid particles, and the pressure of
+V/V0 = mean of n0/n_i over fluid particles with n_i >= beta n0 (the same
+rule for every scheme, whatever its surface test), and the pressure of
 the downstream wall near the floor (mean over wall particles below 0.1 a).
 """
 
@@ -135,6 +136,7 @@ def measure(case: Case, *, sample: float = 0.005, snapshot_T=(1.0, 2.0, 3.0),
     lo = np.array(case.tank.min) - 0.5 * l0
     hi = np.array(case.tank.max) + 0.5 * l0
     wanted_T = list(snapshot_T)
+    c_beta = case.scheme["surface_beta"]
     t0 = _time.perf_counter()
     t = 0.0
     vols = []
@@ -156,7 +158,9 @@ def measure(case: Case, *, sample: float = 0.005, snapshot_T=(1.0, 2.0, 3.0),
         res.tau.append(sim.time * math.sqrt(g / a))
         res.H.append(float(x[back, 1].max() / (2 * a)) if back.any() else 0.0)
         nn = sim.n_over_n0()[fl]
-        interior = ~sim.free_surface()[fl]
+        # Interior by the number-density test for every scheme, so that the
+        # measure does not depend on the surface test being compared.
+        interior = nn >= c_beta
         vol = float(np.mean(1.0 / nn[interior])) * np.count_nonzero(fl) / n_fluid0 if interior.any() else math.nan
         res.t.append(sim.time)
         res.volume.append(vol)

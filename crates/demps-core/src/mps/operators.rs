@@ -17,10 +17,41 @@ use rayon::prelude::*;
 pub fn number_density<const D: usize>(pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64, out: &mut [f64]) {
     out.par_iter_mut().enumerate().for_each(|(i, n)| {
         let mut s = 0.0;
-        for &j in nl.of(i) {
-            s += weight((pos[j as usize] - pos[i]).norm(), re);
-        }
+        for_each_weighted(i, pos, nl, re, |_, _, _, w| s += w);
         *n = s;
+    });
+}
+
+/// Call `f(j, r_ij, |r_ij|², w_ij)` for every neighbour j of i with
+/// w_ij > 0: the loop the operators share (walls and dummies included).
+#[inline]
+pub fn for_each_weighted<const D: usize>(i: usize, pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64, mut f: impl FnMut(usize, Vector<D>, f64, f64)) {
+    for &j in nl.of(i) {
+        let j = j as usize;
+        let r = pos[j] - pos[i];
+        let d2 = r.norm_squared();
+        let w = weight(d2.sqrt(), re);
+        if w > 0.0 {
+            f(j, r, d2, w);
+        }
+    }
+}
+
+/// [`for_each_weighted`] over the neighbours that carry pressure (fluid
+/// and wall particles), the stencil of viscosity, gradient and PPE.
+#[inline]
+pub fn for_each_pressure_neighbour<const D: usize>(
+    i: usize,
+    pos: &[Vector<D>],
+    kind: &[Kind],
+    nl: &NeighbourList<D>,
+    re: f64,
+    mut f: impl FnMut(usize, Vector<D>, f64, f64),
+) {
+    for_each_weighted(i, pos, nl, re, |j, r, d2, w| {
+        if kind[j].has_pressure() {
+            f(j, r, d2, w)
+        }
     });
 }
 
@@ -46,19 +77,10 @@ pub fn viscous_acceleration<const D: usize>(
             return;
         }
         let mu_i = density[i] * viscosity[i];
-        for &j in nl.of(i) {
-            let j = j as usize;
-            if !kind[j].has_pressure() {
-                continue;
-            }
-            let w = weight((pos[j] - pos[i]).norm(), re);
-            if w == 0.0 {
-                continue;
-            }
-            let mu_j = density[j] * viscosity[j];
-            let mu_ij = harmonic_mean(mu_i, mu_j);
+        for_each_pressure_neighbour(i, pos, kind, nl, re, |j, _, _, w| {
+            let mu_ij = harmonic_mean(mu_i, density[j] * viscosity[j]);
             *a += (vel[j] - vel[i]) * (mu_ij * w);
-        }
+        });
         *a = *a * (coeff / density[i]);
     });
 }
@@ -123,23 +145,13 @@ pub fn pressure_gradient<const D: usize>(
         if !kind[i].moves() {
             return;
         }
-        for &j in nl.of(i) {
-            let j = j as usize;
-            if !kind[j].has_pressure() {
-                continue;
-            }
-            let r = pos[j] - pos[i];
-            let d2 = r.norm_squared();
-            let w = weight(d2.sqrt(), re);
-            if w == 0.0 {
-                continue;
-            }
+        for_each_pressure_neighbour(i, pos, kind, nl, re, |j, r, d2, w| {
             let dp = match form {
                 Gradient::MinimumPressure => pressure[j] - p_hat[i],
                 Gradient::Cmps => (pressure[i] + pressure[j]) - (p_hat[i] + p_hat[j]),
             };
             *g += r * (dp * w / d2);
-        }
+        });
         *g = *g * coeff;
     });
 }
@@ -158,23 +170,13 @@ pub fn gradient_correction<const D: usize>(pos: &[Vector<D>], kind: &[Kind], nl:
     out.par_iter_mut().enumerate().for_each(|(i, c)| {
         let mut m = [[0.0; D]; D];
         if kind[i].moves() {
-            for &j in nl.of(i) {
-                let j = j as usize;
-                if !kind[j].has_pressure() {
-                    continue;
-                }
-                let r = pos[j] - pos[i];
-                let d2 = r.norm_squared();
-                let w = weight(d2.sqrt(), re);
-                if w == 0.0 {
-                    continue;
-                }
+            for_each_pressure_neighbour(i, pos, kind, nl, re, |_, r, d2, w| {
                 for a in 0..D {
                     for b in 0..D {
                         m[a][b] += w * r[a] * r[b] / (d2 * n0);
                     }
                 }
-            }
+            });
         }
         *c = match invert(m) {
             Some((inv, det)) if det >= 0.5 * det_lattice => std::array::from_fn(|a| Vector(inv[a])),
@@ -260,14 +262,7 @@ pub fn number_density_rate<const D: usize>(pos: &[Vector<D>], vel: &[Vector<D>],
 #[inline]
 pub fn concentration_gradient<const D: usize>(i: usize, pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64, coeff: f64) -> Vector<D> {
     let mut g = Vector::zero();
-    for &j in nl.of(i) {
-        let r = pos[j as usize] - pos[i];
-        let d2 = r.norm_squared();
-        let w = weight(d2.sqrt(), re);
-        if w > 0.0 {
-            g += r * (w / d2);
-        }
-    }
+    for_each_weighted(i, pos, nl, re, |_, r, d2, w| g += r * (w / d2));
     g * coeff
 }
 

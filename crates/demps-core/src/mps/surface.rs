@@ -1,6 +1,6 @@
 //! Free-surface detection: which particles get the Dirichlet condition p = 0.
 
-use super::kernel::weight;
+use super::operators::for_each_weighted;
 use crate::neighbour::NeighbourList;
 use crate::particles::Kind;
 use crate::vector::Vector;
@@ -37,12 +37,10 @@ pub fn flag_by_asymmetry<const D: usize>(
             return;
         }
         let (mut c, mut sw) = (Vector::<D>::zero(), 0.0);
-        for &j in nl.of(i) {
-            let r = pos[j as usize] - pos[i];
-            let w = weight(r.norm(), re);
+        for_each_weighted(i, pos, nl, re, |_, r, _, w| {
             c += r * w;
             sw += w;
-        }
+        });
         *s = sw == 0.0 || (c * (1.0 / sw)).norm() > offset;
     });
 }

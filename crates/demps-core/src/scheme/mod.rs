@@ -57,7 +57,8 @@ pub enum SurfaceTest {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scheme {
-    pub name: String,
+    /// Preset it started from (a static name: cloning a scheme never allocates).
+    pub name: &'static str,
     /// Radius of number density and gradient, in units of l0.
     pub re_number_density: f64,
     /// Radius of the Laplacian (viscosity and PPE), in units of l0.
@@ -102,7 +103,7 @@ impl Scheme {
     /// lets a hydrostatic tank boil (docs/physics.md).
     pub fn paper() -> Self {
         Scheme {
-            name: "paper".into(),
+            name: "paper",
             re_number_density: 2.1,
             re_laplacian: 4.0,
             surface_beta: 0.97,
@@ -129,7 +130,7 @@ impl Scheme {
     /// it leaves the pressure far from hydrostatic (docs/validation.md).
     pub fn modern() -> Self {
         Scheme {
-            name: "modern".into(),
+            name: "modern",
             re_number_density: 2.1,
             re_laplacian: 3.1,
             compressibility: 0.0,
