@@ -89,7 +89,7 @@ def test_base_case_resolves_defaults():
     c = Case.from_dict(BASE, source=SRC)
     assert c.dim == 2 and c.l0 == 0.01
     assert c.gravity == (0.0, -9.81)
-    assert c.scheme == {"name": "paper", **P.SCHEMES["paper"]}
+    assert c.scheme == {"name": "modern", **P.SCHEMES["modern"]}  # the default for new cases
     assert c.time.adaptive is False and c.time.courant_max == 0.2
     assert c.time.dt_max == 1e-3 and c.time.dt_min == pytest.approx(1e-6)
     assert c.output.interval == pytest.approx(0.1 / 50)
