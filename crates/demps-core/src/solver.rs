@@ -21,7 +21,6 @@ use crate::mps::shifting::shift_displacements;
 use crate::mps::source::{mixed_source, number_density_source};
 use crate::mps::surface::{flag_by_asymmetry, flag_by_number_density};
 use crate::neighbour::NeighbourList;
-use crate::parallel::det_sum;
 use crate::params::{Params, Preconditioner as PrecondKind};
 use crate::particles::{Kind, Particles};
 use crate::scheme::{Laplacian, SourceTerm, SurfaceTest};
@@ -58,7 +57,6 @@ struct Workspace<const D: usize> {
     pcg: Pcg,
     jacobi: Jacobi,
     ic0: Ic0,
-    partials: Vec<f64>,
 }
 
 pub struct Simulation<const D: usize> {
@@ -389,12 +387,6 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    /// Sum over particles of kind `k` of f(i), deterministic.
-    pub fn sum_over(&mut self, k: Kind, f: impl Fn(usize) -> f64 + Sync) -> f64 {
-        let p = &self.particles;
-        det_sum(p.len(), &mut self.ws.partials, |i| if p.kind[i] == k { f(i) } else { 0.0 })
-    }
-
     /// Number of stored neighbour pairs (memory and speed diagnostics).
     pub fn neighbour_pairs(&self) -> usize {
         self.ws.nl.total()
@@ -411,4 +403,72 @@ fn flag_surface<const D: usize>(p: &mut Particles<D>, nl: &NeighbourList<D>, s: 
 
 fn outside<const D: usize>(r: &Vector<D>, p: &Params<D>) -> bool {
     (0..D).any(|k| !(r[k] >= p.domain_min[k] && r[k] <= p.domain_max[k]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{PpeParams, TimeParams};
+    use crate::scheme::Scheme;
+
+    /// Free particles (no walls) in a 1 m box, gravity along −y.
+    fn free_particles(pos: &[[f64; 2]], vel: &[[f64; 2]], escape_height: f64) -> Simulation<2> {
+        let n = pos.len();
+        let p = Particles {
+            pos: pos.iter().map(|&x| Vector(x)).collect(),
+            vel: vel.iter().map(|&v| Vector(v)).collect(),
+            kind: vec![Kind::Fluid; n],
+            density: vec![1000.0; n],
+            viscosity: vec![1e-6; n],
+            ..Default::default()
+        };
+        let params = Params {
+            l0: 0.01,
+            gravity: Vector([0.0, -9.81]),
+            scheme: Scheme::paper(),
+            ppe: PpeParams { preconditioner: crate::params::Preconditioner::Ic0, tolerance: 1e-8, max_iterations: 100 },
+            time: TimeParams { dt: 1e-3, adaptive: false, courant_max: 0.5, dt_min: 1e-6, dt_max: 1e-3 },
+            domain_min: Vector([0.0, 0.0]),
+            domain_max: Vector([1.0, 1.0]),
+            escape_height,
+        };
+        Simulation::new(p, params).unwrap()
+    }
+
+    #[test]
+    fn advance_lands_on_the_end_time_with_even_steps() {
+        let mut s = free_particles(&[[0.5, 0.5]], &[[0.0, 0.0]], f64::INFINITY);
+        let mut dts = vec![];
+        let steps = s.advance(0.0105, None, |st| dts.push(st.dt)).unwrap();
+        assert_eq!(steps, 11);
+        assert!((s.time - 0.0105).abs() < 1e-15);
+        let (lo, hi) = dts.iter().fold((f64::MAX, 0.0f64), |(a, b), &d| (a.min(d), b.max(d)));
+        assert!(hi <= 1e-3 && lo > 0.9e-3, "steps between {lo} and {hi}");
+    }
+
+    #[test]
+    fn a_free_particle_falls_ballistically() {
+        // Alone, it is on the free surface (p = 0): only gravity acts, and
+        // symplectic Euler gives y = y0 − g dt² n(n+1)/2 exactly.
+        let mut s = free_particles(&[[0.5, 0.9]], &[[0.0, 0.0]], f64::INFINITY);
+        s.advance(0.1, None, |_| {}).unwrap();
+        let n = s.step_count as f64;
+        let expect = 0.9 - 9.81 * 1e-6 * n * (n + 1.0) / 2.0;
+        assert!((s.particles.pos[0][1] - expect).abs() < 1e-12);
+    }
+
+    #[test]
+    fn spray_above_the_walls_is_lost_and_a_particle_through_a_wall_is_an_error() {
+        // Flies out of the top above escape_height: removed, run goes on.
+        let mut s = free_particles(&[[0.5, 0.99]], &[[0.0, 20.0]], 0.8);
+        s.advance(0.01, None, |_| {}).unwrap();
+        assert_eq!(s.particles.kind[0], Kind::Lost);
+        s.advance(0.02, None, |_| {}).unwrap();
+        // Leaves through the side below escape_height: a failure naming it.
+        let mut s = free_particles(&[[0.99, 0.5]], &[[20.0, 0.0]], 0.8);
+        match s.advance(0.01, None, |_| {}) {
+            Err(Error::LeftDomain { particle: 0, .. }) => {}
+            other => panic!("expected LeftDomain, got {other:?}"),
+        }
+    }
 }

@@ -174,6 +174,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &StepStats) -> PyResult<Bound<'py, PyDict
     d.set_item("ppe_converged", s.ppe.converged)?;
     d.set_item("n_free_surface", s.n_free_surface)?;
     d.set_item("n_lost", s.n_lost)?;
+    d.set_item("neighbour_list_rebuilt", s.rebuilt_at_prediction)?;
     Ok(d)
 }
 
