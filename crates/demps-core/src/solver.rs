@@ -14,7 +14,7 @@
 use crate::error::{input_err, Error, Result};
 use crate::linalg::{Ic0, Jacobi, Pcg, Preconditioner, SolveStats};
 use crate::mps::collision::collision_impulses;
-use crate::mps::kernel::LatticeReference;
+use crate::mps::kernel::{higher_order_laplacian_coeff, LatticeReference};
 use crate::mps::operators::{apply_correction, gradient_correction, minimum_neighbour_pressure, number_density, number_density_rate, pressure_gradient, viscous_acceleration};
 use crate::mps::ppe::{LaplacianWeights, PpeInput, PressureSystem};
 use crate::mps::shifting::shift_displacements;
@@ -246,7 +246,7 @@ impl<const D: usize> Simulation<D> {
                 re: re_l,
                 coeff: match scheme.laplacian {
                     Laplacian::Standard => lap_coeff,
-                    Laplacian::HigherOrder => 1.0 / n0_l,
+                    Laplacian::HigherOrder => higher_order_laplacian_coeff::<D>(l0, re_l),
                 },
             },
             compressibility_diag: scheme.compressibility / (dt * dt),

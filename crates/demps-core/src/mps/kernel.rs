@@ -43,6 +43,31 @@ impl LatticeReference {
     }
 }
 
+/// Normalisation of the higher-order Laplacian kernel re/r³ (HL, Khayyer &
+/// Gotoh 2010): c = 2d / Σ_lattice r² (re/r³) = 2d / Σ_lattice re/r, so that
+/// ⟨∇²|r|²⟩ = 2d exactly on the full lattice, as λ does for the standard
+/// Laplacian. (The continuum value of the bare 1/n0 factor is off by a
+/// factor d, and the lattice sum differs from the continuum near r = 0.)
+pub fn higher_order_laplacian_coeff<const D: usize>(l0: f64, re: f64) -> f64 {
+    let m = (re / l0).ceil() as i64 + 1;
+    let side = (2 * m + 1) as usize;
+    let mut sum = 0.0;
+    for code in 0..side.pow(D as u32) {
+        let mut rest = code;
+        let mut r2 = 0.0;
+        for _ in 0..D {
+            let k = (rest % side) as i64 - m;
+            rest /= side;
+            r2 += (k as f64 * l0).powi(2);
+        }
+        let r = r2.sqrt();
+        if r > 0.0 && r < re {
+            sum += re / r;
+        }
+    }
+    2.0 * D as f64 / sum
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -339,6 +339,41 @@ mod tests {
     }
 
     #[test]
+    fn cmps_pair_forces_cancel_so_momentum_is_conserved() {
+        // A disordered blob with an arbitrary pressure field: the sum of
+        // −V ∇p over all particles vanishes for CMPS (antisymmetric pair
+        // terms) but not for the minimum-pressure form.
+        let l0 = 0.01;
+        let mut pos = lattice::<2>(4, l0);
+        let mut s = 11u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for p in pos.iter_mut() {
+            p[0] += 0.2 * l0 * rnd();
+            p[1] += 0.2 * l0 * rnd();
+        }
+        let n = pos.len();
+        let kind = vec![Kind::Fluid; n];
+        let p: Vec<f64> = (0..n).map(|_| 1000.0 * (1.0 + rnd())).collect();
+        let mut nl = NeighbourList::default();
+        nl.build(&pos, Vector([-0.1; 2]), Vector([0.1; 2]), 3.0 * l0);
+        let re = 2.1 * l0;
+        let mut p_hat = vec![0.0; n];
+        minimum_neighbour_pressure(&pos, &kind, &p, &nl, re, &mut p_hat);
+        let total = |form| {
+            let mut g = vec![Vector::zero(); n];
+            pressure_gradient(&pos, &kind, &p, &p_hat, &nl, re, 1.0, form, &mut g);
+            let sum = g.iter().fold(Vector::<2>::zero(), |a, b| a + *b);
+            let scale = g.iter().map(|v| v.norm()).sum::<f64>();
+            sum.norm() / scale
+        };
+        assert!(total(Gradient::Cmps) < 1e-12, "{}", total(Gradient::Cmps));
+        assert!(total(Gradient::MinimumPressure) > 1e-3);
+    }
+
+    #[test]
     fn minimum_pressure_gradient_is_exact_for_a_linear_field_2d_3d() {
         check_gradient_of_linear_field::<2>();
         check_gradient_of_linear_field::<3>();

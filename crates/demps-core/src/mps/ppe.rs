@@ -51,12 +51,13 @@ pub struct LaplacianWeights {
     pub form: Laplacian,
     /// Laplacian radius [m].
     pub re: f64,
-    /// 2d/(λ n0) (standard) or 1/n0 (higher order).
+    /// 2d/(λ n0) (standard) or the lattice normalisation of re/r³
+    /// (higher order, `kernel::higher_order_laplacian_coeff`).
     pub coeff: f64,
 }
 
 impl LaplacianWeights {
-    /// c(r): a w(r) (Koshizuka & Oka 1996) or re/(n0 r³) (HL, Khayyer &
+    /// c(r): a w(r) (Koshizuka & Oka 1996) or c re/r³ (HL, Khayyer &
     /// Gotoh 2010); zero at and beyond re.
     #[inline]
     pub fn pair(&self, r: f64) -> f64 {
@@ -169,5 +170,39 @@ impl PressureSystem {
         pressure.par_iter_mut().enumerate().for_each(|(i, p)| {
             *p = if row_of[i] != NONE { x[row_of[i] as usize] } else { 0.0 };
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mps::kernel::{higher_order_laplacian_coeff, LatticeReference};
+
+    /// Σ_j c(r_ij)(φ_j − φ_i) for φ = |r|² at the centre of a full lattice.
+    fn laplacian_of_r2<const D: usize>(lap: LaplacianWeights, l0: f64) -> f64 {
+        let m = (lap.re / l0).ceil() as i64 + 1;
+        let side = (2 * m + 1) as usize;
+        let mut s = 0.0;
+        for code in 0..side.pow(D as u32) {
+            let mut rest = code;
+            let mut r2 = 0.0;
+            for _ in 0..D {
+                let k = (rest % side) as i64 - m;
+                rest /= side;
+                r2 += (k as f64 * l0).powi(2);
+            }
+            s += lap.pair(r2.sqrt()) * r2;
+        }
+        s
+    }
+
+    #[test]
+    fn both_laplacians_are_exact_for_a_quadratic_field_on_the_lattice() {
+        let (l0, re) = (0.01, 3.1 * 0.01);
+        let r = LatticeReference::compute::<2>(l0, re);
+        let std = LaplacianWeights { form: Laplacian::Standard, re, coeff: 4.0 / (r.lambda * r.n0) };
+        let hl = LaplacianWeights { form: Laplacian::HigherOrder, re, coeff: higher_order_laplacian_coeff::<2>(l0, re) };
+        assert!((laplacian_of_r2::<2>(std, l0) - 4.0).abs() < 1e-9);
+        assert!((laplacian_of_r2::<2>(hl, l0) - 4.0).abs() < 1e-9);
     }
 }

@@ -53,3 +53,56 @@ pub fn shift_displacements<const D: usize>(
         *dr = d;
     });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mps::kernel::LatticeReference;
+
+    fn shift_of(pos: &[Vector<2>], surface: &[bool]) -> Vec<Vector<2>> {
+        let l0 = 0.01;
+        let n = pos.len();
+        let mut nl = NeighbourList::default();
+        nl.build(pos, Vector([-0.2, -0.2]), Vector([0.2, 0.2]), 3.0 * l0);
+        let re = 2.1 * l0;
+        let n0 = LatticeReference::compute::<2>(l0, re).n0;
+        let mut out = vec![Vector::zero(); n];
+        shift_displacements(pos, &vec![Kind::Fluid; n], surface, &nl, re, 2.0 / n0, 0.01, l0, &mut out);
+        out
+    }
+
+    #[test]
+    fn a_displaced_particle_is_shifted_back_toward_its_site() {
+        let l0 = 0.01;
+        let mut pos = vec![Vector([0.2 * l0, 0.1 * l0])];
+        for i in -5i64..=5 {
+            for j in -5i64..=5 {
+                if (i, j) != (0, 0) {
+                    pos.push(Vector([i as f64 * l0, j as f64 * l0]));
+                }
+            }
+        }
+        let d = shift_of(&pos, &vec![false; pos.len()])[0];
+        assert!(d.dot(&pos[0]) < 0.0 && d.norm() > 0.0, "{d:?}");
+        assert!(d.norm() <= MAX_SHIFT * l0);
+    }
+
+    #[test]
+    fn next_to_the_surface_only_the_tangential_part_is_kept() {
+        // Top edge of a half lattice: the full shift would push the particle
+        // out of the fluid (upward); only a tangential part may remain.
+        let l0 = 0.01;
+        let mut pos = vec![Vector([0.0, 0.0])];
+        let mut surface = vec![true];
+        for i in -5i64..=5 {
+            for j in -5i64..=0 {
+                if (i, j) != (0, 0) {
+                    pos.push(Vector([i as f64 * l0, j as f64 * l0]));
+                    surface.push(j == 0);
+                }
+            }
+        }
+        let d = shift_of(&pos, &surface)[0];
+        assert!(d[1].abs() < 1e-15, "{d:?}");
+    }
+}
