@@ -21,24 +21,35 @@ pub struct LatticeReference {
     pub lambda: f64,
 }
 
+/// Call `f(|r|²)` for every point r ≠ 0 of the square (2D) or cubic (3D)
+/// lattice of spacing `l0` within a box reaching past `reach`: the full
+/// neighbourhood every reference value is taken over.
+pub fn for_each_lattice_offset<const D: usize>(l0: f64, reach: f64, mut f: impl FnMut(f64)) {
+    let m = (reach / l0).ceil() as i64 + 1;
+    let side = (2 * m + 1) as usize;
+    for code in 0..side.pow(D as u32) {
+        let mut rest = code;
+        let mut r2 = 0.0;
+        for _ in 0..D {
+            let k = (rest % side) as i64 - m;
+            rest /= side;
+            r2 += (k as f64 * l0).powi(2);
+        }
+        if r2 > 0.0 {
+            f(r2);
+        }
+    }
+}
+
 impl LatticeReference {
     /// n0 and λ for radius `re` [m] on a lattice of spacing `l0` [m].
     pub fn compute<const D: usize>(l0: f64, re: f64) -> Self {
-        let m = (re / l0).ceil() as i64 + 1;
-        let side = (2 * m + 1) as usize;
         let (mut sw, mut swr2) = (0.0, 0.0);
-        for code in 0..side.pow(D as u32) {
-            let mut rest = code;
-            let mut r2 = 0.0;
-            for _ in 0..D {
-                let k = (rest % side) as i64 - m;
-                rest /= side;
-                r2 += (k as f64 * l0).powi(2);
-            }
+        for_each_lattice_offset::<D>(l0, re, |r2| {
             let w = weight(r2.sqrt(), re);
             sw += w;
             swr2 += w * r2;
-        }
+        });
         LatticeReference { n0: sw, lambda: swr2 / sw }
     }
 }
@@ -49,22 +60,13 @@ impl LatticeReference {
 /// Laplacian. (The continuum value of the bare 1/n0 factor is off by a
 /// factor d, and the lattice sum differs from the continuum near r = 0.)
 pub fn higher_order_laplacian_coeff<const D: usize>(l0: f64, re: f64) -> f64 {
-    let m = (re / l0).ceil() as i64 + 1;
-    let side = (2 * m + 1) as usize;
     let mut sum = 0.0;
-    for code in 0..side.pow(D as u32) {
-        let mut rest = code;
-        let mut r2 = 0.0;
-        for _ in 0..D {
-            let k = (rest % side) as i64 - m;
-            rest /= side;
-            r2 += (k as f64 * l0).powi(2);
-        }
+    for_each_lattice_offset::<D>(l0, re, |r2| {
         let r = r2.sqrt();
-        if r > 0.0 && r < re {
+        if r < re {
             sum += re / r;
         }
-    }
+    });
     2.0 * D as f64 / sum
 }
 

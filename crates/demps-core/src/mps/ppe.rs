@@ -176,23 +176,12 @@ impl PressureSystem {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mps::kernel::{higher_order_laplacian_coeff, LatticeReference};
+    use crate::mps::kernel::{for_each_lattice_offset, higher_order_laplacian_coeff, LatticeReference};
 
     /// Σ_j c(r_ij)(φ_j − φ_i) for φ = |r|² at the centre of a full lattice.
     fn laplacian_of_r2<const D: usize>(lap: LaplacianWeights, l0: f64) -> f64 {
-        let m = (lap.re / l0).ceil() as i64 + 1;
-        let side = (2 * m + 1) as usize;
         let mut s = 0.0;
-        for code in 0..side.pow(D as u32) {
-            let mut rest = code;
-            let mut r2 = 0.0;
-            for _ in 0..D {
-                let k = (rest % side) as i64 - m;
-                rest /= side;
-                r2 += (k as f64 * l0).powi(2);
-            }
-            s += lap.pair(r2.sqrt()) * r2;
-        }
+        for_each_lattice_offset::<D>(l0, lap.re, |r2| s += lap.pair(r2.sqrt()) * r2);
         s
     }
 
