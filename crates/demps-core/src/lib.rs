@@ -8,6 +8,7 @@
 //! operators, surface test, PPE) · [`linalg`] (CSR, preconditioners, PCG)
 //! · [`scheme`] (which pieces a run uses) · [`solver`] (the time step).
 
+pub mod dem;
 pub mod error;
 pub mod linalg;
 pub mod mps;

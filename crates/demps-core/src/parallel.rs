@@ -51,6 +51,29 @@ where
     partials.iter().sum()
 }
 
+/// Below this many items a loop runs on the calling thread: waking the
+/// pool costs microseconds, more than a small loop (the DEM sub-steps of a
+/// 37-grain lump run 100 times per step).
+pub const SEQUENTIAL_BELOW: usize = 4096;
+
+/// `f(i, &mut s[i])` for every item, in parallel when the slice is large.
+pub fn for_each_mut<T: Send>(s: &mut [T], f: impl Fn(usize, &mut T) + Sync + Send) {
+    if s.len() < SEQUENTIAL_BELOW {
+        s.iter_mut().enumerate().for_each(|(i, x)| f(i, x));
+    } else {
+        s.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, x)| f(i, x));
+    }
+}
+
+/// True if `f(i)` holds for some i in 0..n, in parallel when n is large.
+pub fn any_index(n: usize, f: impl Fn(usize) -> bool + Sync + Send) -> bool {
+    if n < SEQUENTIAL_BELOW {
+        (0..n).any(f)
+    } else {
+        (0..n).into_par_iter().with_min_len(256).any(f)
+    }
+}
+
 /// Exclusive prefix sum of `counts` into `offsets` (length n + 1).
 pub fn prefix_sum(counts: &[usize], offsets: &mut Vec<usize>) {
     offsets.clear();

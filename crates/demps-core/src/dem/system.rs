@@ -1,0 +1,503 @@
+//! The DEM as a system of its own: grains, their contacts and the
+//! sub-cycled integrator. Used alone for dry granular runs and, with
+//! `gravity` zero and the fluid's kick applied by the MPS step, inside the
+//! coupled DEM-MPS step (Gotoh et al. 2003, section 2(5)).
+//!
+//! One outer step of length Δt runs `substeps` sub-steps δt = Δt/substeps
+//! (paper: 100) of symplectic Euler:
+//!
+//! 1. every candidate pair: geometry, springs advanced by the last drift
+//!    (eq. 23), forces (eqs 22, 24);
+//! 2. every grain: v += (F/m + g + a_ext) δt, ω += (T/I) δt, x += v δt.
+//!
+//! The candidate list is built once per outer step with a skin; if any
+//! grain moves more than half the skin since then, the list is rebuilt at
+//! once (counted in [`DemStats::rebuilds`]), so no contact is ever missed.
+
+use super::contact_law::{self, key_ids, ContactGeometry, ContactState, Outcome};
+use super::grains::{Grains, Plane, WallDisks};
+use super::kinematics::{spin_add, spin_cross, Spin};
+use super::material::{ContactMaterial, LawTable};
+use super::pairs::{PairList, PairSlot, Partner};
+use crate::error::{input_err, Error, Result};
+use crate::parallel::{any_index, for_each_mut};
+use crate::vector::Vector;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DemParams<const D: usize> {
+    /// Sub-steps per outer step (paper: 100).
+    pub substeps: usize,
+    /// Extra search distance of the candidate list [m].
+    pub skin: f64,
+    /// Applied in the sub-steps (dry runs); zero when the MPS step applies it.
+    pub gravity: Vector<D>,
+    /// A grain outside the box has passed a wall: the run stops.
+    pub domain_min: Vector<D>,
+    pub domain_max: Vector<D>,
+}
+
+/// What one outer step did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DemStats {
+    pub time: f64,
+    /// Contacts (touching or bonded) at the end of the step.
+    pub contacts: usize,
+    /// Of which cohesive bonds.
+    pub bonds: usize,
+    /// Bonds broken in this step.
+    pub broken: usize,
+    /// Extra candidate-list rebuilds inside the step (skin exceeded).
+    pub rebuilds: usize,
+    /// Largest overlap / mean diameter of any contact at the end of the step.
+    pub max_overlap: f64,
+    /// Pair evaluations in this step (candidates × sub-steps).
+    pub contact_updates: u64,
+}
+
+/// A bond broken by eq. (24).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrokenBond<const D: usize> {
+    pub time: f64,
+    /// Original ids of the pair, smaller first.
+    pub ids: (u32, u32),
+    /// Normal tension [N] the bond carried just before it broke.
+    pub tension: f64,
+    /// Mid-point of the pair when it broke.
+    pub position: Vector<D>,
+}
+
+/// Kinetic, rotational, spring and gravitational potential energy [J]
+/// (per metre of depth in 2D).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energy {
+    pub kinetic: f64,
+    pub rotational: f64,
+    pub spring: f64,
+    pub potential: f64,
+}
+
+impl Energy {
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.rotational + self.spring + self.potential
+    }
+}
+
+/// One explicit stability limit that the sub-step exceeds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StabilityWarning {
+    /// "spring" (δt < 2√(m/k_n)) or "dashpot" (δt < 2m/(Z η_n)).
+    pub limit: &'static str,
+    pub limit_dt: f64,
+    pub dt: f64,
+    pub message: String,
+}
+
+pub struct Dem<const D: usize> {
+    pub grains: Grains<D>,
+    pub walls: WallDisks<D>,
+    pub planes: Vec<Plane<D>>,
+    pub materials: Vec<ContactMaterial>,
+    pub params: DemParams<D>,
+    /// Contact histories between outer steps, sorted by pair key.
+    pub contacts: Vec<ContactState<D>>,
+    /// Acceleration added to each grain in every sub-step (e.g. the fluid's).
+    pub external_acceleration: Vec<Vector<D>>,
+    pub time: f64,
+    pub step_count: u64,
+    /// Bonds broken since the caller last drained this log.
+    pub broken: Vec<BrokenBond<D>>,
+    laws: LawTable,
+    pairs: PairList<D>,
+}
+
+impl<const D: usize> Dem<D> {
+    pub fn new(grains: Grains<D>, walls: WallDisks<D>, planes: Vec<Plane<D>>, materials: Vec<ContactMaterial>, params: DemParams<D>) -> Result<Self> {
+        let n = grains.len();
+        for (name, len) in [
+            ("velocities", grains.vel.len()),
+            ("spin", grains.spin.len()),
+            ("radius", grains.radius.len()),
+            ("mass", grains.mass.len()),
+            ("inertia", grains.inertia.len()),
+            ("material", grains.material.len()),
+            ("id", grains.id.len()),
+        ] {
+            if len != n {
+                return input_err(&format!("grains.{name}"), format!("has {len} entries, positions has {n}"));
+            }
+        }
+        if params.substeps == 0 {
+            return input_err("dem.substeps", "must be >= 1");
+        }
+        if !(params.skin >= 0.0 && params.skin.is_finite()) {
+            return input_err("dem.skin", format!("= {}: must be a finite number >= 0", params.skin));
+        }
+        for (k, m) in materials.iter().enumerate() {
+            m.validate(&format!("material {k}"))?;
+        }
+        let nmat = materials.len() as u16;
+        for i in 0..n {
+            if !(grains.radius[i] > 0.0 && grains.radius[i].is_finite()) {
+                return input_err("grains.radius", format!("grain {}: {} must be > 0", grains.id[i], grains.radius[i]));
+            }
+            if !(grains.mass[i] > 0.0) || !(grains.inertia[i] > 0.0) {
+                return input_err("grains.mass", format!("grain {}: mass and inertia must be > 0", grains.id[i]));
+            }
+            if grains.material[i] >= nmat {
+                return input_err("grains.material", format!("grain {}: material {} of {}", grains.id[i], grains.material[i], nmat));
+            }
+            if !grains.pos[i].is_finite() || !grains.vel[i].is_finite() {
+                return input_err("grains.positions", format!("grain {} has a non-finite position or velocity", grains.id[i]));
+            }
+        }
+        if walls.material.iter().chain(planes.iter().map(|p| &p.material)).any(|&m| m >= nmat) {
+            return input_err("walls.material", format!("index beyond the {nmat} materials"));
+        }
+        let mut ids: Vec<u32> = grains.id.iter().chain(walls.id.iter()).copied().collect();
+        ids.sort_unstable();
+        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+            return input_err("grains.id", format!("id {} is used twice", w[0]));
+        }
+        let laws = LawTable::new(&materials);
+        let external_acceleration = vec![Vector::zero(); n];
+        let mut dem = Dem { grains, walls, planes, materials, params, contacts: vec![], external_acceleration, time: 0.0, step_count: 0, broken: vec![], laws, pairs: PairList::default() };
+        dem.rebuild();
+        Ok(dem)
+    }
+
+    fn rebuild(&mut self) {
+        self.pairs.build(&self.grains, &self.walls, &self.planes, &self.laws, self.params.skin, &self.contacts);
+    }
+
+    /// Bond every cohesive pair of grains closer than (1 + tolerance) times
+    /// their contact distance: the initial bonds of a lump. Returns how many.
+    pub fn bond_touching(&mut self, tolerance: f64) -> usize {
+        let (g, laws) = (&self.grains, &self.laws);
+        let mut made = 0;
+        for s in self.pairs.slots.iter_mut() {
+            let Partner::Grain(j) = s.partner else { continue };
+            let (i, j) = (s.i as usize, j as usize);
+            let law = laws.get(g.material[i], g.material[j]);
+            let geo = grain_pair_geometry(g, i, j);
+            if law.cohesion && -geo.overlap < tolerance * geo.mean_diameter && !s.active {
+                s.state = contact_law::bond(s.state.key, &geo, law);
+                s.active = true;
+                made += 1;
+            }
+        }
+        self.pairs.flush(&mut self.contacts);
+        made
+    }
+
+    /// One outer step of length `dt` (`substeps` sub-steps).
+    pub fn step(&mut self, dt: f64) -> Result<DemStats> {
+        let sub = dt / self.params.substeps as f64;
+        let mut stats = DemStats::default();
+        let half_skin2 = (0.5 * self.params.skin).powi(2);
+        // The list at the current positions (the caller may have moved the
+        // grains since the last step, as the MPS step does).
+        self.rebuild();
+        for _ in 0..self.params.substeps {
+            self.evaluate_pairs(sub);
+            stats.contact_updates += self.pairs.slots.len() as u64;
+            self.log_breaks(&mut stats);
+            self.integrate(sub);
+            self.time += sub;
+            let (pos, built) = (&self.grains.pos, &self.pairs.built_at);
+            if any_index(pos.len(), |i| (pos[i] - built[i]).norm_squared() > half_skin2) {
+                self.pairs.flush(&mut self.contacts);
+                self.rebuild();
+                stats.rebuilds += 1;
+            }
+        }
+        self.step_count += 1;
+        self.pairs.flush(&mut self.contacts);
+        self.check_state()?;
+        stats.time = self.time;
+        stats.contacts = self.contacts.len();
+        stats.bonds = self.contacts.iter().filter(|c| c.bonded).count();
+        stats.max_overlap = self.pairs.slots.iter().filter(|s| s.active).map(|s| s.strain).fold(0.0, f64::max);
+        Ok(stats)
+    }
+
+    /// Outer steps of at most `dt` until `t_end` (evened out to land on it),
+    /// or until `max_wall` seconds of wall time have passed.
+    pub fn advance(&mut self, t_end: f64, dt: f64, max_wall: Option<f64>, mut on_step: impl FnMut(&DemStats)) -> Result<u64> {
+        let start = std::time::Instant::now();
+        let mut steps = 0;
+        while t_end - self.time > 1e-9 * dt {
+            let remaining = t_end - self.time;
+            let n = (remaining / dt - 1e-9).ceil().max(1.0);
+            let s = self.step(remaining / n)?;
+            on_step(&s);
+            steps += 1;
+            if max_wall.is_some_and(|w| start.elapsed().as_secs_f64() > w) {
+                break;
+            }
+        }
+        Ok(steps)
+    }
+
+    fn evaluate_pairs(&mut self, dt: f64) {
+        let (g, walls, planes, laws) = (&self.grains, &self.walls, &self.planes, &self.laws);
+        for_each_mut(&mut self.pairs.slots, |_, s| evaluate_slot(s, g, walls, planes, laws, dt));
+    }
+
+    fn log_breaks(&mut self, stats: &mut DemStats) {
+        for s in self.pairs.slots.iter_mut() {
+            if let Some(tension) = s.broke.take() {
+                let j = match s.partner {
+                    Partner::Grain(j) => self.grains.pos[j as usize],
+                    Partner::Wall(w) => self.walls.pos[w as usize],
+                    Partner::Plane(_) => self.grains.pos[s.i as usize],
+                };
+                let mid = (self.grains.pos[s.i as usize] + j) * 0.5;
+                self.broken.push(BrokenBond { time: self.time, ids: key_ids(s.state.key), tension, position: mid });
+                stats.broken += 1;
+            }
+        }
+    }
+
+    fn integrate(&mut self, dt: f64) {
+        let g = &mut self.grains;
+        let (pairs, ext, gravity) = (&self.pairs, &self.external_acceleration, self.params.gravity);
+        let (mass, inertia) = (&g.mass, &g.inertia);
+        // Velocities and spins first (forces at x^k), then positions.
+        let kick = |i: usize, v: &mut Vector<D>, w: &mut Spin, x: &mut Vector<D>| {
+            let (f, t) = pairs.gather(i);
+            if mass[i].is_finite() {
+                *v += (f * (1.0 / mass[i]) + gravity + ext[i]) * dt;
+            }
+            if inertia[i].is_finite() {
+                spin_add(w, &t, dt / inertia[i]);
+            }
+            *x += *v * dt;
+        };
+        let (vel, spin, pos) = (&mut g.vel, &mut g.spin, &mut g.pos);
+        if pos.len() < crate::parallel::SEQUENTIAL_BELOW {
+            for i in 0..pos.len() {
+                kick(i, &mut vel[i], &mut spin[i], &mut pos[i]);
+            }
+        } else {
+            use rayon::prelude::*;
+            vel.par_iter_mut().zip(spin.par_iter_mut()).zip(pos.par_iter_mut()).enumerate().with_min_len(256).for_each(|(i, ((v, w), x))| kick(i, v, w, x));
+        }
+    }
+
+    fn check_state(&self) -> Result<()> {
+        let g = &self.grains;
+        for i in 0..g.len() {
+            let field = if !g.pos[i].is_finite() {
+                "position"
+            } else if !g.vel[i].is_finite() {
+                "velocity"
+            } else if !g.spin[i].iter().all(|x| x.is_finite()) {
+                "spin"
+            } else {
+                if (0..D).any(|k| !(g.pos[i][k] >= self.params.domain_min[k] && g.pos[i][k] <= self.params.domain_max[k])) {
+                    return Err(Error::LeftDomain { particle: g.id[i], position: g.pos[i].0.to_vec(), time: self.time, step: self.step_count });
+                }
+                continue;
+            };
+            return Err(Error::NonFinite { field, particle: g.id[i], time: self.time, step: self.step_count });
+        }
+        Ok(())
+    }
+
+    /// Total linear momentum Σ m v and angular momentum about the origin
+    /// Σ (x × m v + I ω) of the grains with finite mass.
+    pub fn momentum(&self) -> (Vector<D>, Spin) {
+        let g = &self.grains;
+        let (mut p, mut l) = (Vector::zero(), [0.0; 3]);
+        for i in 0..g.len() {
+            if !g.mass[i].is_finite() {
+                continue;
+            }
+            let mv = g.vel[i] * g.mass[i];
+            p += mv;
+            spin_add(&mut l, &super::kinematics::moment(&g.pos[i], &mv), 1.0);
+            spin_add(&mut l, &g.spin[i], g.inertia[i]);
+        }
+        (p, l)
+    }
+
+    /// Energy of the grains and of the springs of their contacts.
+    pub fn energy(&self) -> Energy {
+        let g = &self.grains;
+        let mut e = Energy::default();
+        for i in 0..g.len() {
+            e.kinetic += 0.5 * g.mass[i] * g.vel[i].norm_squared();
+            e.rotational += 0.5 * g.inertia[i] * g.spin[i].iter().map(|w| w * w).sum::<f64>();
+            e.potential -= g.mass[i] * self.params.gravity.dot(&g.pos[i]);
+        }
+        for s in self.pairs.slots.iter().filter(|s| s.active) {
+            let law = self.slot_law(s);
+            e.spring += 0.5 * s.state.spring_n * s.state.spring_n / law.kn;
+            if law.ks > 0.0 {
+                e.spring += 0.5 * s.state.spring_s.norm_squared() / law.ks;
+            }
+        }
+        e
+    }
+
+    fn slot_law(&self, s: &PairSlot<D>) -> &super::material::PairLaw {
+        let mi = self.grains.material[s.i as usize];
+        let mj = match s.partner {
+            Partner::Grain(j) => self.grains.material[j as usize],
+            Partner::Wall(w) => self.walls.material[w as usize],
+            Partner::Plane(k) => self.planes[k as usize].material,
+        };
+        self.laws.get(mi, mj)
+    }
+
+    /// The contacts now, for output: the two centres (for a plane, the
+    /// contact point), normal force (> 0 compression), tangential force
+    /// magnitude, and whether the contact is a bond.
+    pub fn contact_network(&self) -> Vec<ContactRecord<D>> {
+        let g = &self.grains;
+        self.pairs
+            .slots
+            .iter()
+            .filter(|s| s.active)
+            .map(|s| {
+                let a = g.pos[s.i as usize];
+                let b = match s.partner {
+                    Partner::Grain(j) => g.pos[j as usize],
+                    Partner::Wall(w) => self.walls.pos[w as usize],
+                    Partner::Plane(k) => {
+                        let p = &self.planes[k as usize];
+                        a - p.normal * (a - p.point).dot(&p.normal)
+                    }
+                };
+                ContactRecord { ids: key_ids(s.state.key), a, b, normal_force: s.f_n, tangential_force: s.f_s, bonded: s.state.bonded, with_wall: !matches!(s.partner, Partner::Grain(_)) }
+            })
+            .collect()
+    }
+
+    /// Contacts of each grain now (its coordination number).
+    pub fn coordination(&self) -> Vec<usize> {
+        (0..self.grains.len()).map(|i| self.pairs.active_count(i)).collect()
+    }
+
+    /// The explicit limits that a sub-step `dt` exceeds (DESIGN §3.3): the
+    /// spring, δt < 2√(m/k_n), and the dashpot, δt < 2m/(Z η_n), with m the
+    /// smallest grain mass and Z the largest coordination number now (at
+    /// least 1). Each warning says by how much and how many sub-steps would do.
+    pub fn stability_warnings(&self, dt: f64) -> Vec<StabilityWarning> {
+        let g = &self.grains;
+        let m = g.mass.iter().cloned().filter(|m| m.is_finite()).fold(f64::INFINITY, f64::min);
+        if !m.is_finite() {
+            return vec![];
+        }
+        let used = |k: usize| g.material.iter().any(|&x| x as usize == k);
+        let (kn, eta) = self.materials.iter().enumerate().filter(|(k, _)| used(*k)).fold((0.0f64, 0.0f64), |(a, b), (_, mat)| (a.max(mat.normal_stiffness), b.max(mat.normal_damping)));
+        let z = self.coordination().into_iter().max().unwrap_or(0).max(1) as f64;
+        let mut out = vec![];
+        let spring = 2.0 * (m / kn).sqrt();
+        let dashpot = if eta > 0.0 { 2.0 * m / (z * eta) } else { f64::INFINITY };
+        let outer = self.params.substeps as f64;
+        for (limit, limit_dt, what) in [("spring", spring, format!("2 sqrt(m/k_n) with m = {m:.4e} kg, k_n = {kn:.3e} N/m")), ("dashpot", dashpot, format!("2 m/(Z eta_n) with m = {m:.4e} kg, Z = {z}, eta_n = {eta:.3e} N s/m"))] {
+            if dt > limit_dt {
+                let need = (outer * dt / limit_dt).ceil();
+                out.push(StabilityWarning {
+                    limit,
+                    limit_dt,
+                    dt,
+                    message: format!("DEM sub-step {dt:.3e} s exceeds the explicit {limit} limit {what} = {limit_dt:.3e} s by {:.2}x; use at least {need} sub-steps per step", dt / limit_dt),
+                });
+            }
+        }
+        out
+    }
+}
+
+/// One contact of [`Dem::contact_network`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactRecord<const D: usize> {
+    pub ids: (u32, u32),
+    pub a: Vector<D>,
+    pub b: Vector<D>,
+    pub normal_force: f64,
+    pub tangential_force: f64,
+    pub bonded: bool,
+    pub with_wall: bool,
+}
+
+fn grain_pair_geometry<const D: usize>(g: &Grains<D>, i: usize, j: usize) -> ContactGeometry<D> {
+    two_disk_geometry(g.pos[i], g.radius[i], g.pos[j], g.radius[j])
+}
+
+#[inline]
+fn two_disk_geometry<const D: usize>(xi: Vector<D>, ri: f64, xj: Vector<D>, rj: f64) -> ContactGeometry<D> {
+    let r = xj - xi;
+    let dist = r.norm();
+    let normal = if dist > 0.0 { r * (1.0 / dist) } else { Vector::zero() };
+    let overlap = ri + rj - dist;
+    ContactGeometry { normal, overlap, arm_i: ri - 0.5 * overlap, arm_j: rj - 0.5 * overlap, mean_diameter: ri + rj }
+}
+
+/// Geometry, relative contact-point velocity, and the law's forces for one
+/// candidate pair in one sub-step.
+fn evaluate_slot<const D: usize>(s: &mut PairSlot<D>, g: &Grains<D>, walls: &WallDisks<D>, planes: &[Plane<D>], laws: &LawTable, dt: f64) {
+    let i = s.i as usize;
+    let zero_spin: Spin = [0.0; 3];
+    let (geo, vj, wj, mj) = match s.partner {
+        Partner::Grain(j) => {
+            let j = j as usize;
+            (grain_pair_geometry(g, i, j), g.vel[j], g.spin[j], g.material[j])
+        }
+        Partner::Wall(w) => {
+            let w = w as usize;
+            (two_disk_geometry(g.pos[i], g.radius[i], walls.pos[w], walls.radius[w]), Vector::zero(), zero_spin, walls.material[w])
+        }
+        Partner::Plane(k) => {
+            let p = &planes[k as usize];
+            let overlap = g.radius[i] - (g.pos[i] - p.point).dot(&p.normal);
+            let geo = ContactGeometry { normal: -p.normal, overlap, arm_i: g.radius[i] - 0.5 * overlap, arm_j: 0.0, mean_diameter: 2.0 * g.radius[i] };
+            (geo, Vector::zero(), zero_spin, p.material)
+        }
+    };
+    let law = laws.get(g.material[i], mj);
+    let fresh = !s.active;
+    if fresh {
+        if geo.overlap <= 0.0 {
+            clear_output(s);
+            return;
+        }
+        s.state = contact_law::begin(s.state.key, &geo, law);
+        s.active = true;
+    }
+    let ci = g.vel[i] + spin_cross(&g.spin[i], &(geo.normal * geo.arm_i));
+    let cj = vj + spin_cross(&wj, &(geo.normal * (-geo.arm_j)));
+    let u = ci - cj;
+    let (f, outcome) = contact_law::evaluate(&mut s.state, &geo, &u, dt, law, fresh);
+    match outcome {
+        Outcome::Active => {
+            s.force_i = f.on_i(&geo.normal);
+            let (ti, tj) = f.torques(&geo);
+            s.torque_i = ti;
+            s.torque_j = tj;
+            s.f_n = f.normal;
+            s.f_s = f.tangential.norm();
+            s.strain = geo.overlap / geo.mean_diameter;
+        }
+        Outcome::Separated => {
+            s.active = false;
+            clear_output(s);
+        }
+        Outcome::Broke { tension } => {
+            s.active = false;
+            s.broke = Some(tension);
+            clear_output(s);
+        }
+    }
+}
+
+fn clear_output<const D: usize>(s: &mut PairSlot<D>) {
+    s.force_i = Vector::zero();
+    s.torque_i = [0.0; 3];
+    s.torque_j = [0.0; 3];
+    s.f_n = 0.0;
+    s.f_s = 0.0;
+    s.strain = 0.0;
+}

@@ -1,0 +1,569 @@
+//! The DEM against analytic results and conservation laws (issue: DEM).
+//!
+//! The analytic values are the closed forms behind the shared reference
+//! tables (`reference/validation/dem_*.csv`); `reference_tables_match_the_
+//! closed_forms` checks the two agree when the tables are present.
+
+use demps_core::dem::{ContactMaterial, Dem, DemParams, Grains, Plane, WallDisks};
+use demps_core::Vector;
+use std::f64::consts::PI;
+
+fn material(kn: f64, eta_n: f64, friction: f64, cohesion: bool) -> ContactMaterial {
+    ContactMaterial { normal_stiffness: kn, shear_stiffness: kn / 3.0, normal_damping: eta_n, shear_damping: eta_n / 3.0, friction, cohesion, break_strain: 0.1, no_tension: false }
+}
+
+fn params<const D: usize>(substeps: usize, gravity: Vector<D>) -> DemParams<D> {
+    DemParams { substeps, skin: 0.002, gravity, domain_min: Vector([-10.0; D]), domain_max: Vector([10.0; D]) }
+}
+
+/// Grains of radius `r` and density `rho` at `pos` with velocities `vel`.
+fn grains<const D: usize>(pos: &[Vector<D>], vel: &[Vector<D>], r: f64, mass: f64) -> Grains<D> {
+    let n = pos.len();
+    Grains {
+        pos: pos.to_vec(),
+        vel: vel.to_vec(),
+        spin: vec![[0.0; 3]; n],
+        radius: vec![r; n],
+        mass: vec![mass; n],
+        inertia: vec![Grains::<D>::solid_inertia(mass, r); n],
+        material: vec![0; n],
+        id: (0..n as u32).collect(),
+        ..Default::default()
+    }
+}
+
+fn unit<const D: usize>(k: usize) -> Vector<D> {
+    let mut v = Vector::zero();
+    v[k] = 1.0;
+    v
+}
+
+// --- binary collision ---------------------------------------------------------
+
+struct Collision {
+    restitution: f64,
+    /// Contact duration × ω_n.
+    duration_wn: f64,
+}
+
+/// Head-on collision of two equal grains with damping ratio ζ, δt = t_c/50.
+/// Duration: from first touch to the zero of the overlap (or of the normal
+/// force, `no_tension`), each interpolated linearly between sub-steps.
+fn collide<const D: usize>(zeta: f64, no_tension: bool, phase: f64, per_tc: f64) -> Collision {
+    let (m, r, k): (f64, f64, f64) = (0.265, 0.005, 1e6);
+    let m_eff = 0.5 * m;
+    let wn = (k / m_eff).sqrt();
+    let eta = 2.0 * zeta * (m_eff * k).sqrt();
+    let tc = PI / (wn * (1.0 - zeta * zeta).sqrt());
+    let dt = tc / per_tc;
+    let mut mat = material(k, eta, 0.0, false);
+    mat.no_tension = no_tension;
+    let v0 = 0.5;
+    let x = unit::<D>(0);
+    // Touch `phase` of a sub-step after the 10th.
+    let gap = (10.0 + phase) * v0 * dt;
+    let g = grains(&[x * 0.0, x * (2.0 * r + gap)], &[x * (0.5 * v0), x * (-0.5 * v0)], r, m);
+    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![mat], params(1, Vector::zero())).unwrap();
+    let (mut t_in, mut t_out) = (None, None);
+    let mut prev: Option<(f64, f64)> = None; // (time, signal)
+    for _ in 0..(8.0 * per_tc) as usize {
+        let g = &dem.grains;
+        let delta = 2.0 * r - (g.pos[1] - g.pos[0]).norm();
+        let u_n = (g.vel[0] - g.vel[1]).dot(&x);
+        // The signal whose zero ends the contact: overlap, or k δ + η δ̇.
+        let signal = if no_tension { k * delta + eta * u_n } else { delta };
+        if t_in.is_none() {
+            if delta > 0.0 {
+                // Free flight before contact: the overlap grew at v0.
+                t_in = Some(dem.time - delta / v0);
+            }
+        } else if t_out.is_none() && signal <= 0.0 {
+            let (t0, s0) = prev.unwrap();
+            t_out = Some(t0 + (dem.time - t0) * s0 / (s0 - signal));
+        }
+        prev = Some((dem.time, signal));
+        dem.step(dt).unwrap();
+    }
+    let g = &dem.grains;
+    let v_after = (g.vel[1] - g.vel[0]).dot(&x);
+    Collision { restitution: v_after / v0, duration_wn: (t_out.unwrap() - t_in.unwrap()) * wn }
+}
+
+fn analytic_restitution(zeta: f64) -> f64 {
+    (-PI * zeta / (1.0 - zeta * zeta).sqrt()).exp()
+}
+
+fn analytic_duration_wn(zeta: f64) -> f64 {
+    PI / (1.0 - zeta * zeta).sqrt()
+}
+
+/// The force-free separation variant (reference table columns *_force0),
+/// from the exact solution of m x'' + η x' + k x = 0, x(0) = 0, x'(0) = v0:
+/// x = (v0/ω_d) e^{−ζω t} sin(ω_d t); the force k x + η x' first vanishes at
+/// the root of tan(ω_d t) = −2ζ√(1−ζ²)/(1−2ζ²) in (π/2, π]/ω_d.
+fn force_free_separation(zeta: f64) -> (f64, f64) {
+    let s = (1.0 - zeta * zeta).sqrt();
+    // k x + η x' ∝ sin(φ) (1 − 2ζ²) + 2ζ s cos(φ), φ = ω_d t (ω_n = 1).
+    let mut phi = (-(2.0 * zeta * s) / (1.0 - 2.0 * zeta * zeta)).atan();
+    if phi <= 0.0 {
+        phi += PI;
+    }
+    let t = phi / s;
+    // Velocity at that time over v0.
+    let v = (-zeta * t).exp() * ((phi).cos() - zeta / s * phi.sin());
+    (-v, t)
+}
+
+/// Symplectic Euler feeds the dashpot the velocity of the last drift, half a
+/// sub-step old, so the dissipation carries a first-order error ∝ ζ ω_n δt
+/// (measured: −0.05 % at ζ = 0.1, −0.7 % at 0.3, −1.7 % at 0.5 for
+/// δt = t_c/50; halved at t_c/100). A second-order dashpot velocity halves
+/// the stability limit of the paper's over-damped lump, which matters more.
+/// Checked wherever in a sub-step the grains touch:
+/// - default law (`no_tension`) against the force-free separation of the
+///   reference table: at δt = t_c/50, e within 1 % and t_c within 2 % for
+///   ζ = 0.1 and 0.3, and within 2 % / 2.5 % for ζ = 0.5, which meets 1 % /
+///   2 % at t_c/100;
+/// - a dashpot that may pull at parting, against the classic closed forms:
+///   ζ ≤ 0.3 within 1.5 % / 2 % at t_c/50; ζ = 0.5 within 4.5 % at t_c/50 and
+///   2.5 % at t_c/100 (the parting falls anywhere within a sub-step).
+#[test]
+fn binary_collision_restitution_and_duration_2d_and_3d() {
+    let within = |what: &str, got: f64, want: f64, tol: f64| assert!((got - want).abs() < tol * want, "{what}: {got} vs {want} (tolerance {} %)", 100.0 * tol);
+    for zeta in [0.1, 0.3, 0.5] {
+        let (e0, tc0) = force_free_separation(zeta);
+        let (e, tc) = (analytic_restitution(zeta), analytic_duration_wn(zeta));
+        let coarse = if zeta < 0.4 { (0.01, 0.02) } else { (0.02, 0.025) };
+        for phase in [0.0, 0.25, 0.5, 0.75] {
+            for (dim, c) in [("2D", collide::<2>(zeta, true, phase, 50.0)), ("3D", collide::<3>(zeta, true, phase, 50.0))] {
+                within(&format!("{dim} ζ={zeta} phase {phase}: e"), c.restitution, e0, coarse.0);
+                within(&format!("{dim} ζ={zeta} phase {phase}: t_c ω_n"), c.duration_wn, tc0, coarse.1);
+            }
+            let fine = collide::<2>(zeta, true, phase, 100.0);
+            within(&format!("t_c/100 ζ={zeta} phase {phase}: e"), fine.restitution, e0, 0.01);
+            within(&format!("t_c/100 ζ={zeta} phase {phase}: t_c ω_n"), fine.duration_wn, tc0, 0.02);
+            let pulling = collide::<2>(zeta, false, phase, 50.0);
+            within(&format!("pulling ζ={zeta} phase {phase}: e"), pulling.restitution, e, if zeta < 0.4 { 0.015 } else { 0.045 });
+            within(&format!("pulling ζ={zeta} phase {phase}: t_c ω_n"), pulling.duration_wn, tc, 0.02);
+            if zeta > 0.4 {
+                within(&format!("pulling t_c/100 ζ={zeta} phase {phase}: e"), collide::<2>(zeta, false, phase, 100.0).restitution, e, 0.025);
+            }
+        }
+    }
+}
+
+// --- incline --------------------------------------------------------------
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Shape {
+    Disk,
+    Sphere,
+    Block,
+}
+
+/// Acceleration along the slope and R × angular acceleration (closed forms
+/// of the reference table).
+fn incline_analytic(shape: Shape, mu: f64, theta: f64) -> (f64, f64) {
+    let g = 9.81;
+    let (s, c) = (theta.sin(), theta.cos());
+    let slide = g * (s - mu * c);
+    match shape {
+        Shape::Block => (if theta.tan() <= mu { 0.0 } else { slide }, 0.0),
+        Shape::Disk | Shape::Sphere => {
+            let (roll, ratio, arm) = if shape == Shape::Disk { (2.0 / 3.0, 3.0, 2.0) } else { (5.0 / 7.0, 3.5, 2.5) };
+            if theta.tan() <= ratio * mu {
+                (roll * g * s, roll * g * s)
+            } else {
+                (slide, arm * mu * g * c)
+            }
+        }
+    }
+}
+
+/// A grain released at rest on a plane tilted by θ (gravity tilted
+/// instead): acceleration along the slope and R × angular acceleration,
+/// fitted by least squares to v(t) and ω(t) R over the last 80 % of 0.3 s.
+fn incline<const D: usize>(shape: Shape, mu: f64, theta: f64) -> (f64, f64) {
+    let (m, r, k): (f64, f64, f64) = (0.1, 0.005, 1e5);
+    let zeta = 0.5;
+    let eta = 2.0 * zeta * (m * k).sqrt();
+    let mut mat = material(k, eta, mu, false);
+    mat.shear_stiffness = 0.5 * k;
+    mat.shear_damping = 0.5 * eta;
+    mat.no_tension = true;
+    let gv = 9.81;
+    let up = unit::<D>(D - 1);
+    let down_slope = unit::<D>(0);
+    let gravity = down_slope * (gv * theta.sin()) - up * (gv * theta.cos());
+    let sag = m * gv * theta.cos() / k;
+    let mut g = grains(&[up * (r - sag)], &[Vector::zero()], r, m);
+    if shape == Shape::Block {
+        g.inertia[0] = f64::INFINITY;
+    }
+    let plane = Plane { point: Vector::zero(), normal: up, material: 0 };
+    let mut p = params(10, gravity);
+    p.domain_min = Vector([-100.0; D]);
+    p.domain_max = Vector([100.0; D]);
+    let mut dem = Dem::new(g, WallDisks::default(), vec![plane], vec![mat], p).unwrap();
+    let dt = 1e-4;
+    let spin_axis = if D == 2 { 2 } else { 1 };
+    // Rolling towards +x without slip: ω_z = −v/R in 2D (up = y), ω_y = +v/R
+    // in 3D (up = z).
+    let sign = if D == 2 { -1.0 } else { 1.0 };
+    let (mut ts, mut vs, mut ws) = (vec![], vec![], vec![]);
+    while dem.time < 0.3 - 1e-12 {
+        dem.step(dt).unwrap();
+        if dem.time > 0.06 {
+            ts.push(dem.time);
+            vs.push(dem.grains.vel[0].dot(&down_slope));
+            ws.push(sign * dem.grains.spin[0][spin_axis] * r);
+        }
+    }
+    (slope(&ts, &vs), slope(&ts, &ws))
+}
+
+fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
+}
+
+fn check_incline(shape: Shape, mu: f64, theta_deg: f64, got: (f64, f64)) {
+    let theta = theta_deg.to_radians();
+    let (a, ar) = incline_analytic(shape, mu, theta);
+    let scale = 9.81 * theta.sin();
+    // 2 % of the value, or of g sin θ where the value is zero (sticking).
+    let tol = |x: f64| 0.02 * if x.abs() > 1e-9 { x.abs() } else { scale };
+    assert!((got.0 - a).abs() < tol(a), "{shape:?} μ={mu} θ={theta_deg}: a = {} vs {a}", got.0);
+    assert!((got.1 - ar).abs() < tol(ar), "{shape:?} μ={mu} θ={theta_deg}: αR = {} vs {ar}", got.1);
+}
+
+#[test]
+fn disk_sphere_and_block_on_an_incline() {
+    for mu in [0.3, 0.5] {
+        for theta in [10.0, 20.0, 30.0, 45.0, 60.0] {
+            check_incline(Shape::Disk, mu, theta, incline::<2>(Shape::Disk, mu, f64::to_radians(theta)));
+            check_incline(Shape::Sphere, mu, theta, incline::<3>(Shape::Sphere, mu, f64::to_radians(theta)));
+            check_incline(Shape::Block, mu, theta, incline::<2>(Shape::Block, mu, f64::to_radians(theta)));
+        }
+    }
+}
+
+// --- reference tables -------------------------------------------------------
+
+fn reference_file(name: &str) -> Option<String> {
+    let dirs = [
+        std::env::var("DEMPS_REFERENCE").ok().map(std::path::PathBuf::from),
+        Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/validation")),
+    ];
+    dirs.into_iter().flatten().map(|d| d.join(name)).find(|p| p.exists()).map(|p| std::fs::read_to_string(p).unwrap())
+}
+
+fn rows(text: &str) -> Vec<Vec<String>> {
+    text.lines().filter(|l| !l.starts_with('#')).skip(1).map(|l| l.split(',').map(|s| s.trim().to_string()).collect()).collect()
+}
+
+#[test]
+fn reference_tables_match_the_closed_forms() {
+    let Some(rest) = reference_file("dem_linear_spring_dashpot_restitution.csv") else {
+        eprintln!("reference tables not found (set DEMPS_REFERENCE): skipped");
+        return;
+    };
+    for r in rows(&rest) {
+        let f: Vec<f64> = r.iter().map(|x| x.parse().unwrap()).collect();
+        let zeta = f[0];
+        assert!((analytic_restitution(zeta) - f[2]).abs() < 1e-5, "e at ζ={zeta}");
+        assert!((analytic_duration_wn(zeta) - f[4]).abs() < 1e-5, "t_c at ζ={zeta}");
+        if zeta > 0.0 {
+            let (e0, t0) = force_free_separation(zeta);
+            assert!((e0 - f[6]).abs() < 2e-4, "force-free e at ζ={zeta}: {e0} vs {}", f[6]);
+            assert!((t0 - f[7]).abs() < 2e-3, "force-free t_c at ζ={zeta}: {t0} vs {}", f[7]);
+        }
+    }
+    let incl = reference_file("dem_incline_rolling_sliding_analytic.csv").unwrap();
+    for r in rows(&incl) {
+        let shape = match r[0].as_str() {
+            "disk2D" => Shape::Disk,
+            "sphere3D" => Shape::Sphere,
+            _ => Shape::Block,
+        };
+        let (mu, th): (f64, f64) = (r[1].parse().unwrap(), r[2].parse().unwrap());
+        let (a, ar) = incline_analytic(shape, mu, th.to_radians());
+        assert!((a - r[4].parse::<f64>().unwrap()).abs() < 2e-4, "{r:?}");
+        assert!((ar - r[5].parse::<f64>().unwrap()).abs() < 2e-4, "{r:?}");
+    }
+}
+
+
+// --- cohesion, conservation, stability -------------------------------------------
+
+/// The paper's lump: a regular hexagon of side 4 in hexagonal packing
+/// (37 = 1 + 6 + 12 + 18 grains, 90 bonds) centred at `c`.
+fn hex_lump(c: Vector<2>, d: f64) -> Vec<Vector<2>> {
+    let mut out = vec![];
+    for r in -3i32..=3 {
+        for q in -3i32..=3 {
+            if (q + r).abs() <= 3 {
+                out.push(c + Vector([d * (q as f64 + 0.5 * r as f64), d * (r as f64) * 3f64.sqrt() / 2.0]));
+            }
+        }
+    }
+    out
+}
+
+fn mud_grains(pos: &[Vector<2>]) -> Grains<2> {
+    let (d, rho) = (0.01, 2650.0);
+    grains(pos, &vec![Vector::zero(); pos.len()], 0.5 * d, rho * d * d)
+}
+
+#[test]
+fn a_bonded_pair_pulled_apart_breaks_at_ten_percent_and_not_before() {
+    let d = 0.01;
+    let v = 0.01; // relative speed [m/s]
+    let mut g = grains(&[Vector([0.0, 0.0]), Vector([d, 0.0])], &[Vector([-0.5 * v, 0.0]), Vector([0.5 * v, 0.0])], 0.5 * d, 1.0);
+    // Infinite mass: the pair is driven at constant speed whatever it carries.
+    g.mass = vec![f64::INFINITY; 2];
+    let mud = ContactMaterial::mud();
+    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![mud.clone()], params(100, Vector::zero())).unwrap();
+    assert_eq!(dem.bond_touching(1e-6), 1);
+    let dt: f64 = 1e-3; // δt = 1e-5 s
+    let t_break = 0.1 * d / v;
+    while dem.time < t_break - 1e-5 - 1e-12 {
+        let s = dem.step(dt.min(t_break - 1e-5 - dem.time)).unwrap();
+        assert_eq!(s.broken, 0, "broke early at t = {}", dem.time);
+        assert_eq!(s.bonds, 1);
+    }
+    while dem.broken.is_empty() && dem.time < 2.0 * t_break {
+        dem.step(1e-4).unwrap();
+    }
+    let b = dem.broken[0];
+    assert_eq!(b.ids, (0, 1));
+    assert!((b.time - t_break).abs() <= 1.01e-5, "broke at {} s, expected {t_break} s", b.time);
+    // Spring k_n × 0.1 d plus the dashpot η_n v.
+    let expect = mud.normal_stiffness * 0.1 * d + mud.normal_damping * v;
+    assert!((b.tension - expect).abs() < 0.01 * expect, "tension {} N vs {expect} N", b.tension);
+    assert!(dem.contacts.is_empty());
+}
+
+/// A closed system of cohesive and frictional grains, overlapping and
+/// spinning: Σ m v and Σ (x × m v + I ω) are conserved to round-off.
+fn momentum_is_conserved<const D: usize>() {
+    let n_side = 4usize;
+    let d = 0.01;
+    let mut pos = vec![];
+    let mut vel = vec![];
+    let mut seed = 7u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for k in 0..n_side.pow(D as u32) {
+        let mut x = Vector::<D>::zero();
+        let mut u = Vector::<D>::zero();
+        let mut rest = k;
+        for a in 0..D {
+            x[a] = (rest % n_side) as f64 * 0.97 * d + 0.02 * d * rnd();
+            u[a] = 0.2 * rnd();
+            rest /= n_side;
+        }
+        pos.push(x);
+        vel.push(u);
+    }
+    let n = pos.len();
+    let mut g = grains(&pos, &vel, 0.5 * d, 0.01);
+    for i in 0..n {
+        g.spin[i] = [10.0 * rnd(), 10.0 * rnd(), 10.0 * rnd()];
+        if D == 2 {
+            g.spin[i][0] = 0.0;
+            g.spin[i][1] = 0.0;
+        }
+        g.material[i] = (i % 2) as u16;
+    }
+    let sticky = material(1e4, 5.0, 0.4, true);
+    let loose = material(1e4, 5.0, 0.4, false);
+    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![sticky, loose], params(50, Vector::zero())).unwrap();
+    dem.bond_touching(0.05);
+    let (p0, l0) = dem.momentum();
+    let g = &dem.grains;
+    let p_scale: f64 = (0..n).map(|i| g.mass[i] * g.vel[i].norm()).sum();
+    let l_scale: f64 = (0..n).map(|i| g.mass[i] * g.vel[i].norm() * g.pos[i].norm() + g.inertia[i] * g.spin[i].iter().map(|w| w.abs()).sum::<f64>()).sum();
+    let mut touched = 0;
+    for _ in 0..40 {
+        let s = dem.step(5e-4).unwrap();
+        touched = touched.max(s.contacts);
+    }
+    assert!(touched > n, "the test needs contacts ({touched})");
+    let (p1, l1) = dem.momentum();
+    assert!((p1 - p0).norm() < 1e-13 * p_scale, "Δp = {:?}", (p1 - p0).0);
+    for k in 0..3 {
+        assert!((l1[k] - l0[k]).abs() < 1e-13 * l_scale, "ΔL[{k}] = {}", l1[k] - l0[k]);
+    }
+}
+
+#[test]
+fn linear_and_angular_momentum_are_conserved_to_round_off() {
+    momentum_is_conserved::<2>();
+    momentum_is_conserved::<3>();
+}
+
+#[test]
+fn energy_never_grows_in_a_closed_box() {
+    // A frictional, damped gas between four planes without gravity: the
+    // energy at every instant without contacts is at most the last one.
+    let d = 0.01;
+    let mut pos = vec![];
+    let mut vel = vec![];
+    for k in 0..25 {
+        pos.push(Vector([0.02 + 0.025 * (k % 5) as f64, 0.02 + 0.025 * (k / 5) as f64]));
+        let a = k as f64 * 2.4;
+        vel.push(Vector([a.cos(), a.sin()]));
+    }
+    let mut g = grains(&pos, &vel, 0.5 * d, 0.01);
+    for (i, w) in g.spin.iter_mut().enumerate() {
+        w[2] = 50.0 * ((i as f64) * 0.7).sin();
+    }
+    let mut mat = material(1e4, 0.0, 0.3, false);
+    mat.no_tension = true;
+    let zeta = 0.2;
+    mat.normal_damping = 2.0 * zeta * (0.005f64 * 1e4).sqrt();
+    mat.shear_damping = mat.normal_damping / 3.0;
+    let box_planes = vec![
+        Plane { point: Vector([0.0, 0.0]), normal: Vector([1.0, 0.0]), material: 0 },
+        Plane { point: Vector([0.0, 0.0]), normal: Vector([0.0, 1.0]), material: 0 },
+        Plane { point: Vector([0.14, 0.14]), normal: Vector([-1.0, 0.0]), material: 0 },
+        Plane { point: Vector([0.14, 0.14]), normal: Vector([0.0, -1.0]), material: 0 },
+    ];
+    let mut dem = Dem::new(g, WallDisks::default(), box_planes, vec![mat], params(1, Vector::zero())).unwrap();
+    let mut last_free = dem.energy().total();
+    let e0 = last_free;
+    let mut free_instants = 0;
+    for _ in 0..20000 {
+        let s = dem.step(2e-5).unwrap();
+        if s.contacts == 0 {
+            let e = dem.energy().total();
+            assert!(e <= last_free * (1.0 + 1e-12), "energy grew from {last_free} to {e} at t = {}", dem.time);
+            last_free = e;
+            free_instants += 1;
+        }
+    }
+    assert!(free_instants > 100 && last_free < 0.9 * e0, "{free_instants} free instants, E {e0} -> {last_free}");
+}
+
+#[test]
+fn a_bonded_lump_at_rest_on_a_floor_stays_at_rest() {
+    // The paper's lump and constants, δt = Δt_MPS/100 = 5e-7 s, resting on
+    // a non-cohesive floor under gravity for 0.05 s.
+    let d = 0.01;
+    let pos = hex_lump(Vector([0.0, 0.5 * d + 3.0 * d * 3f64.sqrt() / 2.0]), d);
+    let g = mud_grains(&pos);
+    let mut floor = ContactMaterial::mud();
+    floor.cohesion = false;
+    let planes = vec![Plane { point: Vector::zero(), normal: Vector([0.0, 1.0]), material: 1 }];
+    let mut dem = Dem::new(g, WallDisks::default(), planes, vec![ContactMaterial::mud(), floor], params(100, Vector([0.0, -9.81]))).unwrap();
+    assert_eq!(dem.bond_touching(1e-6), 90);
+    let start = dem.grains.pos.clone();
+    for _ in 0..1000 {
+        let s = dem.step(5e-5).unwrap();
+        assert_eq!((s.bonds, s.broken), (90, 0));
+    }
+    let vmax = dem.grains.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let dmax = dem.grains.pos.iter().zip(&start).map(|(a, b)| (*a - *b).norm()).fold(0.0, f64::max);
+    // The over-damped springs creep to that sag with τ = η_n/k_n = 0.1 s:
+    // ~2e-4 m/s, against 0.5 m/s had it fallen.
+    assert!(vmax < 1e-3, "max speed {vmax} m/s");
+    // The lump sags under its weight by ~ m g (rows) / k_n = 2e-5 m.
+    assert!(dmax < 0.01 * d, "moved {dmax} m");
+}
+
+/// Largest speed after 2 000 sub-steps of `dt` of the free paper lump
+/// (no gravity, a small random shake), or infinity if it blew up.
+fn shaken_lump_speed(dt: f64) -> (f64, usize) {
+    let d = 0.01;
+    let pos = hex_lump(Vector([0.5, 0.5]), d);
+    let mut g = mud_grains(&pos);
+    for (i, v) in g.vel.iter_mut().enumerate() {
+        *v = Vector([1e-3 * ((i * 7) as f64).sin(), 1e-3 * ((i * 13) as f64).cos()]);
+    }
+    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![ContactMaterial::mud()], params(100, Vector::zero())).unwrap();
+    dem.bond_touching(1e-6);
+    let warnings = dem.stability_warnings(dt).len();
+    for _ in 0..20 {
+        match dem.step(100.0 * dt) {
+            Ok(_) => {}
+            Err(_) => return (f64::INFINITY, warnings),
+        }
+    }
+    (dem.grains.vel.iter().map(|v| v.norm()).fold(0.0, f64::max), warnings)
+}
+
+#[test]
+fn the_stability_guard_matches_the_paper_lump() {
+    // DESIGN §3.3: stable at 5e-7 s, unstable at 2e-6 s; the dashpot limit
+    // 2 m/(Z η_n) = 2 × 0.265/(6 × 1e5) = 8.8e-7 s sits between.
+    let (v_ok, w_ok) = shaken_lump_speed(5e-7);
+    assert!(v_ok < 2e-3 && w_ok == 0, "5e-7 s: speed {v_ok}, {w_ok} warnings");
+    let (v_bad, w_bad) = shaken_lump_speed(2e-6);
+    assert!(v_bad > 1.0 && w_bad == 1, "2e-6 s: speed {v_bad}, {w_bad} warnings");
+    let d = 0.01;
+    let mut dem = Dem::new(mud_grains(&hex_lump(Vector([0.5, 0.5]), d)), WallDisks::default(), vec![], vec![ContactMaterial::mud()], params(100, Vector::zero())).unwrap();
+    dem.bond_touching(1e-6);
+    let w = dem.stability_warnings(1e-6);
+    assert_eq!(w.len(), 1);
+    assert_eq!(w[0].limit, "dashpot");
+    assert!((w[0].limit_dt - 2.0 * 0.265 / 6e5).abs() < 1e-12, "{}", w[0].message);
+}
+
+#[test]
+fn a_small_skin_with_rebuilds_gives_the_same_run_as_a_large_one() {
+    // Fast grains and a skin of 5 % of d force rebuilds inside the outer
+    // step; the trajectories must equal those of a skin no grain outruns,
+    // bit for bit: no contact is ever missed.
+    let run = |skin: f64| {
+        let d = 0.01;
+        let mut pos = vec![];
+        let mut vel = vec![];
+        for k in 0..36 {
+            pos.push(Vector([0.01 + 0.012 * (k % 6) as f64, 0.01 + 0.012 * (k / 6) as f64]));
+            let a = k as f64 * 1.7;
+            vel.push(Vector([3.0 * a.cos(), 3.0 * a.sin()]));
+        }
+        let g = grains(&pos, &vel, 0.5 * d, 0.01);
+        let mut mat = material(1e4, 1.0, 0.3, false);
+        mat.no_tension = true;
+        let planes = vec![
+            Plane { point: Vector([0.0, 0.0]), normal: Vector([1.0, 0.0]), material: 0 },
+            Plane { point: Vector([0.0, 0.0]), normal: Vector([0.0, 1.0]), material: 0 },
+            Plane { point: Vector([0.08, 0.08]), normal: Vector([-1.0, 0.0]), material: 0 },
+            Plane { point: Vector([0.08, 0.08]), normal: Vector([0.0, -1.0]), material: 0 },
+        ];
+        let mut p = params(200, Vector([0.0, -9.81]));
+        p.skin = skin;
+        let mut dem = Dem::new(g, WallDisks::default(), planes, vec![mat], p).unwrap();
+        let mut rebuilds = 0;
+        for _ in 0..10 {
+            rebuilds += dem.step(2e-3).unwrap().rebuilds;
+        }
+        (dem.grains.pos.clone(), dem.grains.spin.clone(), rebuilds)
+    };
+    let (pa, wa, ra) = run(0.0005);
+    let (pb, wb, rb) = run(0.5);
+    assert!(ra > 10 && rb == 0, "rebuilds: {ra} with the small skin, {rb} with the large");
+    assert_eq!(pa, pb);
+    assert_eq!(wa, wb);
+}
+/// The measured errors behind the tolerances above:
+/// `cargo test --release -p demps-core --test dem collision_error_table -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn collision_error_table() {
+    for zeta in [0.1, 0.3, 0.5] {
+        let (e, tc) = force_free_separation(zeta);
+        for phase in [0.0, 0.25, 0.5, 0.75] {
+            let c = collide::<2>(zeta, true, phase, 100.0);
+            let c2 = collide::<2>(zeta, false, phase, 100.0);
+            eprintln!("zeta {zeta} phase {phase}: no-tension e {:+.3}% tc {:+.3}% | pulling e {:+.3}% tc {:+.3}%", 100.0 * (c.restitution / e - 1.0), 100.0 * (c.duration_wn / tc - 1.0), 100.0 * (c2.restitution / analytic_restitution(zeta) - 1.0), 100.0 * (c2.duration_wn / analytic_duration_wn(zeta) - 1.0));
+        }
+    }
+}
