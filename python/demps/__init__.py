@@ -21,9 +21,11 @@ except _metadata.PackageNotFoundError:  # running from a source tree, not instal
 
 from .case import Case, CaseError, load_case
 from .native import CoreNotBuiltError
+from .dem_simulation import DemSimulation, open_simulation
 from .simulation import Simulation
 
-__all__ = ["__version__", "Case", "CaseError", "CoreNotBuiltError", "Simulation",
+__all__ = ["__version__", "Case", "CaseError", "CoreNotBuiltError", "DemSimulation",
+           "Simulation", "open_simulation",
            "SimulationError", "load_case"]
 
 

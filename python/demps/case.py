@@ -25,7 +25,7 @@ from __future__ import annotations
 import difflib
 import math
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -83,7 +83,10 @@ def fmt_value(v: Any, limit: int = 80) -> str:
 class Material:
     name: str
     density: float
-    viscosity: float
+    #: None when not given (allowed for DEM grains only)
+    viscosity: float | None
+    #: DEM contact constants (normal_stiffness, ..., no_tension), all resolved
+    contact: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -105,6 +108,31 @@ class Block:
     min: tuple[float, ...]
     max: tuple[float, ...]
     velocity: tuple[float, ...]
+    packing: str = "square"
+
+
+@dataclass(frozen=True)
+class Lump:
+    """A 2D hexagon of grains in hexagonal packing, `side` grains a side."""
+
+    material: str
+    center: tuple[float, ...]
+    side: int
+    velocity: tuple[float, ...]
+
+    @property
+    def radius(self) -> int:
+        """Rings around the centre grain: side - 1."""
+        return self.side - 1
+
+
+@dataclass(frozen=True)
+class DemSettings:
+    substeps: int
+    skin: float
+    bond_tolerance: float
+    wall_contacts: bool
+    wall_material: str | None
 
 
 @dataclass(frozen=True)
@@ -140,6 +168,9 @@ class Case:
     materials: dict[str, Material]
     tank: Tank
     blocks: tuple[Block, ...]
+    framework: str = "fluid"
+    lumps: tuple[Lump, ...] = ()
+    dem: DemSettings | None = None
 
     # -- construction --
     @classmethod
@@ -166,9 +197,11 @@ class Case:
 
     @property
     def fluid_height(self) -> float:
-        """H: highest block top above the tank floor (along the last axis)."""
+        """H: highest block or lump top above the tank floor (last axis)."""
         floor = self.tank.min[-1]
-        return max((b.max[-1] - floor for b in self.blocks), default=0.0)
+        tops = [b.max[-1] for b in self.blocks]
+        tops += [u.center[-1] + u.radius * self.l0 * math.sqrt(3) / 2 for u in self.lumps]
+        return max((t - floor for t in tops), default=0.0)
 
     @property
     def u_ref(self) -> float:
@@ -202,8 +235,9 @@ class Case:
     # -- export --
     def resolved(self) -> dict:
         """Plain nested dict of every resolved value (valid input to from_dict)."""
-        return {
-            "case": {"name": self.name, "dim": self.dim, "description": self.description},
+        out = {
+            "case": {"name": self.name, "dim": self.dim, "description": self.description,
+                     "framework": self.framework},
             "scheme": dict(self.scheme),
             "particles": {"l0": self.l0},
             "physics": {"gravity": list(self.gravity)},
@@ -214,7 +248,9 @@ class Case:
             },
             "output": {"interval": self.output.interval, "fields": list(self.output.fields),
                        "directory": self.output.directory},
-            "materials": {m.name: {"density": m.density, "viscosity": m.viscosity}
+            "materials": {m.name: {"density": m.density,
+                                   **({} if m.viscosity is None else {"viscosity": m.viscosity}),
+                                   **m.contact}
                           for m in self.materials.values()},
             "geometry": {
                 "tank": {"min": list(self.tank.min), "max": list(self.tank.max),
@@ -222,9 +258,19 @@ class Case:
                          "dummy_layers": self.tank.dummy_layers,
                          "open_top": self.tank.open_top},
                 "block": [{"material": b.material, "min": list(b.min), "max": list(b.max),
-                           "velocity": list(b.velocity)} for b in self.blocks],
+                           "velocity": list(b.velocity), "packing": b.packing}
+                          for b in self.blocks],
+                "lump": [{"material": u.material, "center": list(u.center), "side": u.side,
+                          "velocity": list(u.velocity)} for u in self.lumps],
             },
         }
+        if self.dem is not None:
+            d = self.dem
+            out["dem"] = {"substeps": d.substeps, "skin": d.skin,
+                          "bond_tolerance": d.bond_tolerance, "wall_contacts": d.wall_contacts,
+                          **({} if d.wall_material is None else
+                             {"wall_material": d.wall_material})}
+        return out
 
     def sim_params(self) -> dict:
         """The `params` dict of `demps._core.Simulation`."""
@@ -286,8 +332,10 @@ def load_case(path: str | Path) -> Case:
 # --- the loader ----------------------------------------------------------------
 
 _TOP_LEVEL = ("case", "scheme", "particles", "physics", "time", "output", "materials",
-              "geometry")
-_GEOMETRY_KEYS = ("tank", "block")
+              "geometry", "dem")
+_GEOMETRY_KEYS = ("tank", "block", "lump")
+_CONTACT_KEYS = ("normal_stiffness", "shear_stiffness", "normal_damping", "shear_damping",
+                 "friction", "cohesion", "break_strain", "no_tension")
 
 
 class _Loader:
@@ -411,6 +459,7 @@ class _Loader:
             raise self.error("case.name", name, "must be a plain name (it names the output "
                                                 "directory runs/<name>)")
         description = c.get("description", "")
+        framework = c.get("framework", "fluid")
 
         scheme = self.scheme(self.table(d, "scheme", "scheme", False))
         l0 = self.section(self.table(d, "particles", "particles", True),
@@ -433,12 +482,71 @@ class _Loader:
                                  + _did_you_mean(k, _GEOMETRY_KEYS, "geometry."))
         tank = self.tank(geometry, l0, scheme)
         blocks = self.blocks(geometry, l0, tank, materials)
+        lumps = self.lumps(geometry, l0, tank, materials)
+        if not blocks and not lumps:
+            raise self.error("geometry.block", problem="add at least one [[geometry.block]]"
+                             + (" or [[geometry.lump]]" if framework == "dem" else ""))
+        dem_raw = self.table(d, "dem", "dem", False)
+        if framework == "fluid":
+            if dem_raw:
+                raise self.error("dem", dem_raw, 'applies to case.framework = "dem" only')
+            if lumps:
+                raise self.error("geometry.lump", problem='lumps are DEM grains: set '
+                                 'case.framework = "dem"')
+            for b in blocks:
+                if materials[b.material].viscosity is None:
+                    raise self.error(f"materials.{b.material}.viscosity",
+                                     problem="required for a fluid material")
+        dem = self.dem(dem_raw, materials, blocks, lumps) if framework == "dem" else None
 
         case = Case(source=self.source, name=name, dim=self.dim, description=description,
                     scheme=scheme, l0=l0, gravity=gravity, time=time, output=output,
-                    materials=materials, tank=tank, blocks=blocks)
-        self.courant(case)
+                    materials=materials, tank=tank, blocks=blocks, framework=framework,
+                    lumps=lumps, dem=dem)
+        if framework == "fluid":
+            self.courant(case)
         return case
+
+    def dem(self, raw: dict, materials: dict[str, Material], blocks, lumps) -> DemSettings:
+        v = self.section(raw, "dem", "dem")
+        wall = v.get("wall_material")
+        if wall is not None and wall not in materials:
+            raise self.error("dem.wall_material", wall,
+                             f"unknown material; defined: {_choices(tuple(materials))}"
+                             + _did_you_mean(wall, tuple(materials)))
+        return DemSettings(substeps=v.get("substeps", 100), skin=v.get("skin", 0.1),
+                           bond_tolerance=v.get("bond_tolerance", 1e-3),
+                           wall_contacts=v.get("wall_contacts", True), wall_material=wall)
+
+    def lumps(self, geometry: dict, l0: float, tank: Tank,
+              materials: dict[str, Material]) -> tuple[Lump, ...]:
+        raw = geometry.get("lump", [])
+        if not isinstance(raw, list) or not all(isinstance(b, dict) for b in raw):
+            raise self.error("geometry.lump", raw,
+                             "must be an array of tables: write [[geometry.lump]]")
+        out = []
+        for i, b in enumerate(raw):
+            key = f"geometry.lump[{i}]"
+            if self.dim != 2:
+                raise self.error(key, b, "hexagonal lumps are 2D (case.dim = 2)")
+            v = self.section(b, "geometry.lump", key)
+            self.known_material(f"{key}.material", v["material"], materials)
+            lump = Lump(v["material"], v["center"], v.get("side", 4),
+                        v.get("velocity", tuple([0.0] * self.dim)))
+            half = (lump.radius * l0, lump.radius * l0 * math.sqrt(3) / 2)
+            for a in range(self.dim):
+                if (lump.center[a] - half[a] - l0 / 2 < tank.min[a] - _LATTICE_TOL * l0
+                        or lump.center[a] + half[a] + l0 / 2 > tank.max[a] + _LATTICE_TOL * l0):
+                    raise self.error(f"{key}.center", list(lump.center),
+                                     f"the lump (side {lump.side}) reaches outside the tank "
+                                     f"interior along axis {a}")
+            out.append(lump)
+        return tuple(out)
+
+    def known_material(self, key: str, name: str, materials: dict[str, Material]) -> None:
+        if name not in materials:
+            raise self.error(key, name, f"unknown material; defined: {_choices(tuple(materials))}"
+                             + _did_you_mean(name, tuple(materials)))
 
     def scheme(self, raw: dict) -> dict[str, Any]:
         given = self.section(raw, "scheme", "scheme")
@@ -475,7 +583,9 @@ class _Loader:
                 raise self.error(key, tbl, f"must be a table [materials.{name}] with density "
                                            f"and viscosity, not {_tname(tbl)}")
             m = self.section(tbl, "materials.<name>", key)
-            out[name] = Material(name, m["density"], m["viscosity"])
+            contact = {k: m.get(k, P.lookup("materials.<name>", k).default)
+                       for k in _CONTACT_KEYS}
+            out[name] = Material(name, m["density"], m.get("viscosity"), contact)
         return out
 
     def tank(self, geometry: dict, l0: float, scheme: dict) -> Tank:
@@ -498,23 +608,16 @@ class _Loader:
 
     def blocks(self, geometry: dict, l0: float, tank: Tank,
                materials: dict[str, Material]) -> tuple[Block, ...]:
-        raw = geometry.get("block", _MISSING)
-        if raw is _MISSING:
-            raise self.error("geometry.block", problem="add at least one [[geometry.block]]")
+        raw = geometry.get("block", [])
         if not isinstance(raw, list) or not all(isinstance(b, dict) for b in raw):
             raise self.error("geometry.block", raw,
                              "must be an array of tables: write [[geometry.block]]")
-        if not raw:
-            raise self.error("geometry.block", raw, "add at least one [[geometry.block]]")
         blocks: list[Block] = []
         tol = _LATTICE_TOL * l0
         for i, b in enumerate(raw):
             key = f"geometry.block[{i}]"
             v = self.section(b, "geometry.block", key)
-            if v["material"] not in materials:
-                raise self.error(f"{key}.material", v["material"],
-                                 f"unknown material; defined: {_choices(tuple(materials))}"
-                                 + _did_you_mean(v["material"], tuple(materials)))
+            self.known_material(f"{key}.material", v["material"], materials)
             lo, hi = v["min"], v["max"]
             for a in range(self.dim):
                 if not hi[a] > lo[a]:
@@ -536,7 +639,10 @@ class _Loader:
                         f"overlaps geometry.block[{j}] {fmt_value(list(other.min))}.."
                         f"{fmt_value(list(other.max))}")
             vel = v.get("velocity", tuple([0.0] * self.dim))
-            blocks.append(Block(v["material"], lo, hi, vel))
+            packing = v.get("packing", "square")
+            if packing == "hexagonal" and self.dim != 2:
+                raise self.error(f"{key}.packing", packing, "hexagonal packing is 2D")
+            blocks.append(Block(v["material"], lo, hi, vel, packing))
         return tuple(blocks)
 
     def whole_l0(self, key: str, lo, hi, l0: float) -> None:

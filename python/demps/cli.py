@@ -87,8 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plot", parents=[debug], help="PNG snapshots of a run",
                        description="Write PNG snapshots of a run's frames.")
     p.add_argument("run", metavar="RUN", help="run directory (or its .pvd / a .vtu file)")
-    p.add_argument("--color", choices=("pressure", "speed", "kind"), default="pressure",
-                   help="what colours the fluid particles (default: pressure)")
+    p.add_argument("--color", choices=("pressure", "speed", "kind"), default=None,
+                   help="what colours the moving particles (default: pressure, or speed for a DEM run)")
     p.add_argument("--frames", default="all", metavar="all|last|N,M",
                    help="frames to plot: all, last, or numbers like 0,10,-1 (default: all)")
     p.add_argument("--out", metavar="DIR", help="where the PNGs go (default: RUN/plots)")
@@ -113,10 +113,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _cmd_run(args) -> int:
     from .case import load_case
-    from .simulation import Simulation
+    from .dem_simulation import open_simulation
 
     case = load_case(args.case).with_overrides(end=args.end, directory=args.out)
-    sim = Simulation.from_case(case, threads=args.threads)
+    sim = open_simulation(case, threads=args.threads)
     sim.run(progress=not args.quiet, quiet=args.quiet)
     return EXIT_OK
 

@@ -15,8 +15,12 @@ Conventions:
   the interior, so corners are filled). Depth 1 .. wall_layers is wall,
   deeper is dummy. Side walls reach up to tank max along the last (vertical)
   axis; with open_top = false a lid closes the box.
-* Particle order: the blocks' fluid particles, block by block in case-file
-  order, then the tank's wall and dummy particles. This order is the particle
+* Hexagonal packing (2D, blocks with packing = "hexagonal" and lumps): rows
+  l0 sqrt(3)/2 apart, every other row shifted by l0/2, so each inner grain
+  touches six others at distance l0. A lump of side s is the regular hexagon
+  of 3 s (s - 1) + 1 grains around its centre (s = 4: the paper's 37).
+* Particle order: the blocks' particles, block by block in case-file order,
+  then the lumps', then the tank's wall and dummy particles. This order is the particle
   id in the output.
 * Wall and dummy particles take the density and viscosity of the first
   material of the case file (their density only enters pair averages).
@@ -30,8 +34,8 @@ from typing import Sequence
 import numpy as np
 
 __all__ = ["KIND_FLUID", "KIND_WALL", "KIND_DUMMY", "KIND_LOST", "KIND_NAMES", "Particles",
-           "lattice_counts", "lattice", "block_positions", "tank_particles",
-           "build_particles"]
+           "lattice_counts", "lattice", "block_positions", "hexagonal_block_positions",
+           "hexagon_positions", "tank_particles", "build_particles"]
 
 KIND_FLUID, KIND_WALL, KIND_DUMMY = 0, 1, 2
 #: set by the core for spray that left an open tank above its walls
@@ -79,6 +83,30 @@ def block_positions(lo: Sequence[float], hi: Sequence[float], l0: float) -> np.n
     return lattice(lo, [np.arange(n) for n in lattice_counts(lo, hi, l0)], l0)
 
 
+def hexagonal_block_positions(lo: Sequence[float], hi: Sequence[float],
+                              l0: float) -> np.ndarray:
+    """2D hexagonal packing inside [lo, hi], every centre at least l0/2 from its faces."""
+    dy = l0 * np.sqrt(3.0) / 2.0
+    rows = int(np.floor((hi[1] - lo[1] - l0) / dy + 1e-9)) + 1
+    out = []
+    for j in range(rows):
+        shift = 0.5 * l0 * (j % 2)
+        count = int(np.floor((hi[0] - lo[0] - l0 - shift) / l0 + 1e-9)) + 1
+        x = lo[0] + 0.5 * l0 + shift + l0 * np.arange(count)
+        out.append(np.stack([x, np.full(count, lo[1] + 0.5 * l0 + j * dy)], axis=1))
+    return np.concatenate(out)
+
+
+def hexagon_positions(center: Sequence[float], side: int, l0: float) -> np.ndarray:
+    """The regular hexagon of `side` grains a side in hexagonal packing (2D)."""
+    r = side - 1
+    q, p = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+    keep = np.abs(q + p).ravel() <= r
+    q, p = q.ravel()[keep], p.ravel()[keep]
+    xy = np.stack([q + 0.5 * p, p * np.sqrt(3.0) / 2.0], axis=1) * l0
+    return np.asarray(center, dtype=np.float64) + xy
+
+
 def tank_particles(lo: Sequence[float], hi: Sequence[float], l0: float, wall_layers: int,
                    dummy_layers: int, open_top: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Wall and dummy particles around the interior box [lo, hi].
@@ -108,11 +136,14 @@ def build_particles(case) -> Particles:
     """All particles of a `demps.case.Case`."""
     names = list(case.materials)
     dens = np.array([case.materials[m].density for m in names], dtype=np.float64)
-    visc = np.array([case.materials[m].viscosity for m in names], dtype=np.float64)
+    # DEM grains need no viscosity (the case loader checks fluid ones have it).
+    visc = np.array([case.materials[m].viscosity or 0.0 for m in names], dtype=np.float64)
 
     pos, vel, kind, mat = [], [], [], []
-    for b in case.blocks:
-        p = block_positions(b.min, b.max, case.l0)
+    shapes = [(block_positions(b.min, b.max, case.l0) if b.packing == "square"
+               else hexagonal_block_positions(b.min, b.max, case.l0), b) for b in case.blocks]
+    shapes += [(hexagon_positions(u.center, u.side, case.l0), u) for u in case.lumps]
+    for p, b in shapes:
         pos.append(p)
         vel.append(np.broadcast_to(np.asarray(b.velocity, dtype=np.float64), p.shape))
         kind.append(np.full(len(p), KIND_FLUID, dtype=np.uint8))

@@ -33,11 +33,12 @@ from typing import Iterable
 
 import numpy as np
 
-__all__ = ["VTK_VERTEX", "DIAGNOSTICS_COLUMNS", "VtuFrame", "write_vtu", "read_vtu",
+__all__ = ["VTK_VERTEX", "VTK_LINE", "write_vtu_lines", "DIAGNOSTICS_COLUMNS", "VtuFrame", "write_vtu", "read_vtu",
            "PvdWriter", "read_pvd", "DiagnosticsCsv", "write_json", "frame_arrays",
            "RunOutput"]
 
 VTK_VERTEX = 1
+VTK_LINE = 3
 
 DIAGNOSTICS_COLUMNS = ("time", "dt", "max_speed", "courant", "ppe_iterations",
                        "ppe_residual", "n_fluid", "n_wall", "n_dummy", "n_lost", "n_free_surface",
@@ -78,8 +79,30 @@ def _data_array(name: str, values: np.ndarray, indent: str) -> str:
 def write_vtu(path: str | Path, points: np.ndarray, point_data: dict[str, np.ndarray],
               time: float | None = None) -> None:
     """Write particles as a .vtu file. points: (N, 2|3); point_data: name -> (N,) or (N, k)."""
+    n = len(points)
+    _write_grid(path, points, point_data, {}, np.arange(n, dtype=np.int64),
+                np.full(n, VTK_VERTEX, dtype=np.uint8), 1, time)
+
+
+def write_vtu_lines(path: str | Path, a: np.ndarray, b: np.ndarray,
+                    cell_data: dict[str, np.ndarray], time: float | None = None) -> None:
+    """Write one VTK line per row from a[k] to b[k] (the contact network);
+    cell_data: name -> (K,) per line."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    k = len(a)
+    dim = a.shape[1] if a.ndim == 2 else 2
+    pts = np.empty((2 * k, dim))
+    pts[0::2], pts[1::2] = a.reshape(k, dim), b.reshape(k, dim)
+    _write_grid(path, pts, {}, cell_data, np.arange(2 * k, dtype=np.int64),
+                np.full(k, VTK_LINE, dtype=np.uint8), 2, time)
+
+
+def _write_grid(path, points, point_data, cell_data, connectivity, types, per_cell, time):
     pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim == 1 and len(pts) == 0:
+        pts = pts.reshape(0, 3)
     n = len(pts)
+    ncell = len(types)
     if pts.ndim != 2 or pts.shape[1] not in (1, 2, 3):
         raise ValueError(f"points must be (N, 2) or (N, 3), got {pts.shape}")
     if pts.shape[1] < 3:
@@ -87,6 +110,9 @@ def write_vtu(path: str | Path, points: np.ndarray, point_data: dict[str, np.nda
     for name, v in point_data.items():
         if len(v) != n:
             raise ValueError(f"point array {name!r} has {len(v)} values for {n} points")
+    for name, v in cell_data.items():
+        if len(v) != ncell:
+            raise ValueError(f"cell array {name!r} has {len(v)} values for {ncell} cells")
     parts = ['<?xml version="1.0"?>\n',
              '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" '
              'header_type="UInt64">\n', '  <UnstructuredGrid>\n']
@@ -94,15 +120,21 @@ def write_vtu(path: str | Path, points: np.ndarray, point_data: dict[str, np.nda
         parts += ['    <FieldData>\n',
                   _data_array("TimeValue", np.array([time], dtype=np.float64), "      "),
                   '    </FieldData>\n']
-    parts += [f'    <Piece NumberOfPoints="{n}" NumberOfCells="{n}">\n',
+    parts += [f'    <Piece NumberOfPoints="{n}" NumberOfCells="{ncell}">\n',
               '      <PointData>\n']
     parts += [_data_array(name, v, "        ") for name, v in point_data.items()]
-    parts += ['      </PointData>\n', '      <Points>\n',
+    parts += ['      </PointData>\n']
+    if cell_data:
+        parts += ['      <CellData>\n']
+        parts += [_data_array(name, v, "        ") for name, v in cell_data.items()]
+        parts += ['      </CellData>\n']
+    parts += ['      <Points>\n',
               _data_array("Points", pts, "        "), '      </Points>\n',
               '      <Cells>\n',
-              _data_array("connectivity", np.arange(n, dtype=np.int64), "        "),
-              _data_array("offsets", np.arange(1, n + 1, dtype=np.int64), "        "),
-              _data_array("types", np.full(n, VTK_VERTEX, dtype=np.uint8), "        "),
+              _data_array("connectivity", connectivity, "        "),
+              _data_array("offsets", np.arange(1, ncell + 1, dtype=np.int64) * per_cell,
+                          "        "),
+              _data_array("types", types, "        "),
               '      </Cells>\n', '    </Piece>\n', '  </UnstructuredGrid>\n',
               '</VTKFile>\n']
     _atomic_write(Path(path), "".join(parts))
@@ -114,6 +146,7 @@ class VtuFrame:
     point_data: dict[str, np.ndarray] = field(default_factory=dict)
     time: float | None = None
     cells: dict[str, np.ndarray] = field(default_factory=dict)
+    cell_data: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def num_points(self) -> int:
@@ -161,6 +194,8 @@ def read_vtu(path: str | Path) -> VtuFrame:
         frame.time = float(_read_array(t, header)[0])
     for el in piece.findall("PointData/DataArray"):
         frame.point_data[el.get("Name")] = _read_array(el, header)
+    for el in piece.findall("CellData/DataArray"):
+        frame.cell_data[el.get("Name")] = _read_array(el, header)
     for el in piece.findall("Cells/DataArray"):
         frame.cells[el.get("Name")] = _read_array(el, header)
     n = int(piece.get("NumberOfPoints"))
@@ -261,23 +296,58 @@ class RunOutput:
     FRAME_DIR = "frames"
     PVD_NAME = "particles.pvd"
 
-    def __init__(self, out_dir: str | Path, fields: Iterable[str]):
+    CONTACTS_PVD = "contacts.pvd"
+    BROKEN_CSV = "broken_bonds.csv"
+    BROKEN_COLUMNS = ("time", "id_a", "id_b", "tension", "x", "y", "z")
+
+    def __init__(self, out_dir: str | Path, fields: Iterable[str],
+                 columns: Iterable[str] = DIAGNOSTICS_COLUMNS, contacts: bool = False):
         self.dir = Path(out_dir)
         self.fields = tuple(fields)
         self.frame_dir = self.dir / self.FRAME_DIR
         self.frame_dir.mkdir(parents=True, exist_ok=True)
-        for stale in self.frame_dir.glob("particles_*.vtu"):  # from an earlier run
-            stale.unlink()
+        for pattern in ("particles_*.vtu", "contacts_*.vtu"):  # from an earlier run
+            for stale in self.frame_dir.glob(pattern):
+                stale.unlink()
         self.pvd = PvdWriter(self.dir / self.PVD_NAME)
-        self.csv = DiagnosticsCsv(self.dir / "diagnostics.csv")
+        self.csv = DiagnosticsCsv(self.dir / "diagnostics.csv", columns)
+        self.contacts_pvd = PvdWriter(self.dir / self.CONTACTS_PVD) if contacts else None
+        self.broken = (DiagnosticsCsv(self.dir / self.BROKEN_CSV, self.BROKEN_COLUMNS)
+                       if contacts else None)
         self.frames = 0
 
     def write_frame(self, sim) -> Path:
+        """The particle frame (and, for a DEM run, the contact network)."""
         path = self.frame_dir / f"particles_{self.frames:06d}.vtu"
-        write_vtu(path, sim.positions(), frame_arrays(sim, self.fields), time=sim.time)
+        if hasattr(sim, "frame_arrays"):
+            write_vtu(path, sim.frame_points(), sim.frame_arrays(self.fields), time=sim.time)
+        else:
+            write_vtu(path, sim.positions(), frame_arrays(sim, self.fields), time=sim.time)
         self.pvd.add(sim.time, path)
+        if self.contacts_pvd is not None:
+            c = sim.contacts()
+            cpath = self.frame_dir / f"contacts_{self.frames:06d}.vtu"
+            write_vtu_lines(cpath, c["a"], c["b"], {
+                "normal_force": c["normal_force"], "tangential_force": c["tangential_force"],
+                "bonded": c["bonded"].astype(np.uint8), "with_wall": c["with_wall"].astype(np.uint8),
+                "id_a": c["ids"][:, 0].astype(np.int64), "id_b": c["ids"][:, 1].astype(np.int64),
+            }, time=sim.time)
+            self.contacts_pvd.add(sim.time, cpath)
         self.frames += 1
         return path
+
+    def write_broken(self, broken: dict) -> int:
+        """Append bonds broken since the last call (from `take_broken`)."""
+        if self.broken is None:
+            return 0
+        pos = np.asarray(broken["position"])
+        for k in range(len(broken["time"])):
+            xyz = list(pos[k]) + [0.0] * (3 - pos.shape[1])
+            self.broken.append({"time": float(broken["time"][k]),
+                                "id_a": int(broken["id_a"][k]), "id_b": int(broken["id_b"][k]),
+                                "tension": float(broken["tension"][k]),
+                                "x": float(xyz[0]), "y": float(xyz[1]), "z": float(xyz[2])})
+        return len(broken["time"])
 
     def write_diagnostics(self, diag: dict) -> None:
         self.csv.append(diag)

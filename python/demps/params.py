@@ -200,10 +200,18 @@ SECTIONS: dict[str, Section] = {
                 "Material properties, one table per material name."),
         Section("geometry.tank", "table", True,
                 "Rectangular tank: walls and dummy particles around an interior box."),
-        Section("geometry.block", "array_of_tables", True,
+        Section("geometry.block", "array_of_tables", False,
                 "Boxes filled with particles of one material (repeat [[geometry.block]])."),
+        Section("geometry.lump", "array_of_tables", False,
+                "2D hexagonal lumps of grains in hexagonal packing, as the paper's mud "
+                "lump (repeat [[geometry.lump]])."),
+        Section("dem", "table", False,
+                "DEM integration (framework dem): sub-steps, contact search, bonds."),
     ]
 }
+
+#: Values of `case.framework`.
+FRAMEWORKS = ("fluid", "dem")
 
 #: Fields that `[output] fields` may list (arrays written to each .vtu frame).
 OUTPUT_FIELDS = (
@@ -219,6 +227,10 @@ PARAMS: list[Param] = [
           doc="Number of space dimensions. 2D runs are per unit depth (1 m)."),
     Param("case", "description", "str", None, "",
           doc="Free text: what the case shows."),
+    Param("case", "framework", "str", None, "fluid", choices=FRAMEWORKS,
+          doc="What the particles are: fluid (MPS only) or dem (dry DEM grains, no fluid: "
+              "every block holds grains of diameter l0; the tank's wall particles are "
+              "fixed disks)."),
     # [scheme]
     Param("scheme", "name", "str", None, "modern", choices=tuple(SCHEMES),
           doc="Preset that supplies the defaults of the other [scheme] keys."),
@@ -330,8 +342,29 @@ PARAMS: list[Param] = [
     # [materials.<name>]
     Param("materials.<name>", "density", "float", "kg/m^3", REQUIRED, range=POSITIVE,
           doc="Mass density rho."),
-    Param("materials.<name>", "viscosity", "float", "m^2/s", REQUIRED, range=NON_NEGATIVE,
+    Param("materials.<name>", "viscosity", "float", "m^2/s",
+          Derived("required for fluid particles; unused by DEM grains"), range=NON_NEGATIVE,
           doc="Kinematic viscosity nu (water at 20 C: 1.0e-6)."),
+    # DEM contact constants of a solid material (defaults: the paper's mud).
+    Param("materials.<name>", "normal_stiffness", "float", "N/m", 1.0e6, range=POSITIVE,
+          doc="Normal spring k_n (paper's mud: 1e6; per metre of depth in 2D).",
+          equation="Gotoh et al. 2003 eq. (23)"),
+    Param("materials.<name>", "shear_stiffness", "float", "N/m", 1.0e5, range=NON_NEGATIVE,
+          doc="Tangential spring k_s (paper's mud: 1e5).", equation="eq. (23)"),
+    Param("materials.<name>", "normal_damping", "float", "N s/m", 1.0e5, range=NON_NEGATIVE,
+          doc="Normal dashpot eta_n (paper's mud: 1e5).", equation="eq. (23)"),
+    Param("materials.<name>", "shear_damping", "float", "N s/m", 1.0e4, range=NON_NEGATIVE,
+          doc="Tangential dashpot eta_s (paper's mud: 1e4).", equation="eq. (23)"),
+    Param("materials.<name>", "friction", "float", None, 0.5, range=NON_NEGATIVE,
+          doc="Coulomb coefficient mu of non-cohesive contacts, |f_s| <= mu f_n (the paper "
+              "gives none)."),
+    Param("materials.<name>", "cohesion", "bool", None, True,
+          doc="Contacts carry tension until eq. (24) breaks them (the paper's mud)."),
+    Param("materials.<name>", "break_strain", "float", None, 0.1, range=NON_NEGATIVE,
+          doc="A bond breaks when the accumulated normal separation exceeds this fraction "
+              "of the mean diameter.", equation="eq. (24)"),
+    Param("materials.<name>", "no_tension", "bool", None, True,
+          doc="A non-cohesive contact never pulls: f_n = max(e_n + d_n, 0)."),
     # [geometry.tank]
     Param("geometry.tank", "min", "vector", "m", REQUIRED,
           doc="Lower corner of the tank interior (the fluid domain)."),
@@ -355,6 +388,33 @@ PARAMS: list[Param] = [
           doc="Upper corner of the box; each extent a whole number of l0."),
     Param("geometry.block", "velocity", "vector", "m/s", Derived("zero"),
           doc="Initial velocity of the block's particles."),
+    Param("geometry.block", "packing", "str", None, "square", choices=("square", "hexagonal"),
+          doc="Lattice of the block: square (the MPS lattice) or hexagonal (2D grains: rows "
+              "l0 sqrt(3)/2 apart, every other row shifted by l0/2)."),
+    # [[geometry.lump]]
+    Param("geometry.lump", "material", "str", None, REQUIRED,
+          doc="Name of a [materials.<name>] table."),
+    Param("geometry.lump", "center", "vector", "m", REQUIRED,
+          doc="Centre of the hexagon."),
+    Param("geometry.lump", "side", "int", None, 4, range=Range(lo=2),
+          doc="Grains along each side of the hexagon: 3 s (s - 1) + 1 grains (paper: 4, "
+              "37 grains, 90 bonds)."),
+    Param("geometry.lump", "velocity", "vector", "m/s", Derived("zero"),
+          doc="Initial velocity of the lump."),
+    # [dem]
+    Param("dem", "substeps", "int", None, 100, range=Range(lo=1),
+          doc="DEM sub-steps per time step: delta t = time.dt / substeps (paper: 100)."),
+    Param("dem", "skin", "float", "l0", 0.1, range=NON_NEGATIVE,
+          doc="Extra search distance of the contact list, built once per time step; a grain "
+              "that moves half of it forces a rebuild."),
+    Param("dem", "bond_tolerance", "float", None, 1.0e-3, range=NON_NEGATIVE,
+          doc="At start, cohesive grains closer than (1 + this) x their contact distance are "
+              "bonded."),
+    Param("dem", "wall_contacts", "bool", None, True,
+          doc="Grains touch the tank's wall particles as fixed disks of diameter l0."),
+    Param("dem", "wall_material", "str", None,
+          Derived("the first grain material, without cohesion"),
+          doc="Material whose constants the wall contacts use."),
 ]
 
 _BY_KEY: dict[tuple[str, str], Param] = {(p.section, p.name): p for p in PARAMS}

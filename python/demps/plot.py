@@ -86,19 +86,22 @@ def _values(frame: VtuFrame, color: str, path: Path) -> np.ndarray | None:
     return None
 
 
-def plot_run(run: str | Path, color: str = "pressure", frames: str = "all",
+def plot_run(run: str | Path, color: str | None = None, frames: str = "all",
              out_dir: str | Path | None = None, dpi: int = 150) -> list[Path]:
     """Write one PNG per selected frame (RUN/plots/<color>_<frame>.png by
-    default); returns their paths."""
+    default); returns their paths. color None: pressure where the frames
+    have it (MPS runs), speed otherwise (DEM runs)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    if color not in COLORS:
+    if color is not None and color not in COLORS:
         raise ValueError(f"color must be one of {', '.join(COLORS)}, not {color!r}")
     run_dir, entries = find_frames(run)
     idx = select_frames(entries, frames)
+    if color is None:
+        color = "pressure" if "pressure" in read_vtu(entries[idx[0]][1]).point_data else "speed"
     case = _run_info(run_dir).get("case", {})
     out = Path(out_dir) if out_dir is not None else run_dir / "plots"
     out.mkdir(parents=True, exist_ok=True)

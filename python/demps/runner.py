@@ -73,8 +73,17 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
 
     case = sim.case
     end = case.time.end if end is None else float(end)
+    from .output import DIAGNOSTICS_COLUMNS
+
+    dem = hasattr(sim, "take_broken")
     out = RunOutput(out_dir if out_dir is not None else case.output.directory,
-                    case.output.fields)
+                    case.output.fields,
+                    columns=getattr(sim, "diagnostics_columns", DIAGNOSTICS_COLUMNS),
+                    contacts=dem)
+    warnings = sim.warnings() if hasattr(sim, "warnings") else []
+    if not quiet:
+        for w in warnings:
+            print(f"demps: warning: {w}", file=sys.stderr, flush=True)
     source, copy = Path(case.source), out.dir / "case.toml"
     if source.is_file() and not (copy.exists() and copy.samefile(source)):
         shutil.copyfile(source, copy)
@@ -105,6 +114,7 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         "ppe_iterations_max": 0,
         "ppe_iterations_total": 0,
         "frames": 0,
+        "warnings": warnings,
     }
     out.write_run_json(info)
 
@@ -122,6 +132,8 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
                 ppe_total += int(chunk.get("ppe_iterations_total", 0))
                 ppe_max = max(ppe_max, int(chunk.get("ppe_iterations_max", 0)))
                 reporter.update(sim.time, chunk, steps)
+                if dem:
+                    out.write_broken(sim.take_broken())
                 if not chunk.get("steps", 0):
                     break  # the core made no progress: do not spin
             out.write_frame(sim)
