@@ -18,6 +18,7 @@ pub mod params;
 pub mod particles;
 pub mod scheme;
 pub mod solver;
+pub mod stepping;
 pub mod vector;
 
 pub use error::{Error, Result};

@@ -156,13 +156,8 @@ impl<const D: usize> Simulation<D> {
         let start = std::time::Instant::now();
         let mut steps = 0;
         while t_end - self.time > 1e-9 * self.dt {
-            // Spread the remaining time over whole steps no longer than dt, so
-            // that landing on t_end never takes a sliver of a step: the
-            // density term of the source scales as 1/Δt², and a step of
-            // 1e-3 Δt would kick the particles by (density error) l0/Δt.
-            let remaining = t_end - self.time;
-            let n = (remaining / self.dt - 1e-9).ceil().max(1.0);
-            let dt = remaining / n;
+            // Whole steps no longer than dt up to t_end (see `even_steps`).
+            let (_, dt) = crate::stepping::even_steps(t_end - self.time, self.dt);
             let s = self.step_with(dt)?;
             on_step(&s);
             steps += 1;

@@ -226,9 +226,8 @@ impl<const D: usize> Dem<D> {
         let start = std::time::Instant::now();
         let mut steps = 0;
         while t_end - self.time > 1e-9 * dt {
-            let remaining = t_end - self.time;
-            let n = (remaining / dt - 1e-9).ceil().max(1.0);
-            let s = self.step(remaining / n)?;
+            let (_, h) = crate::stepping::even_steps(t_end - self.time, dt);
+            let s = self.step(h)?;
             on_step(&s);
             steps += 1;
             if max_wall.is_some_and(|w| start.elapsed().as_secs_f64() > w) {
