@@ -510,10 +510,8 @@ class _Loader:
     def dem(self, raw: dict, materials: dict[str, Material], blocks, lumps) -> DemSettings:
         v = self.section(raw, "dem", "dem")
         wall = v.get("wall_material")
-        if wall is not None and wall not in materials:
-            raise self.error("dem.wall_material", wall,
-                             f"unknown material; defined: {_choices(tuple(materials))}"
-                             + _did_you_mean(wall, tuple(materials)))
+        if wall is not None:
+            self.known_material("dem.wall_material", wall, materials)
         return DemSettings(substeps=v.get("substeps", 100), skin=v.get("skin", 0.1),
                            bond_tolerance=v.get("bond_tolerance", 1e-3),
                            wall_contacts=v.get("wall_contacts", True), wall_material=wall)

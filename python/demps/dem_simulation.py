@@ -19,14 +19,14 @@ Each output time writes, besides the particle frame:
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .case import Case, load_case
+from .case import Case
 from .geometry import KIND_FLUID, KIND_WALL, Particles, build_particles
 from .native import load_core
+from .simulation import CoreRun, Simulation
 
 __all__ = ["DemSimulation", "DEM_DIAGNOSTICS_COLUMNS"]
 
@@ -35,7 +35,7 @@ DEM_DIAGNOSTICS_COLUMNS = ("time", "dt", "substeps", "max_speed", "contacts", "b
                            "rotational_energy", "spring_energy", "potential_energy")
 
 
-class DemSimulation:
+class DemSimulation(CoreRun):
     """A dry DEM case and its `_core.DemSimulation`."""
 
     diagnostics_columns = DEM_DIAGNOSTICS_COLUMNS
@@ -96,30 +96,10 @@ class DemSimulation:
         bonds = sim.bond_touching(case.dem.bond_tolerance)
         return cls(case, p, sim, grains, walls, bonds)
 
-    @classmethod
-    def from_file(cls, path: str | Path, **kwargs) -> "DemSimulation":
-        return cls.from_case(load_case(path), **kwargs)
-
     # -- state --
-    @property
-    def time(self) -> float:
-        return self.core.time
-
-    @property
-    def dt(self) -> float:
-        return self.core.dt
-
-    @property
-    def step_count(self) -> int:
-        return self.core.step_count
-
     @property
     def num_particles(self) -> int:
         return int(self.core.num_grains)
-
-    @property
-    def dim(self) -> int:
-        return self.case.dim
 
     def warnings(self) -> list[str]:
         """The explicit stability limits the DEM sub-step exceeds."""
@@ -130,12 +110,6 @@ class DemSimulation:
         self._rebuilds += int(summary["rebuilds"])
         summary["last"] = {**summary["last"], "dt": self.dt}
         return summary
-
-    def run(self, end: float | None = None, progress: bool = True,
-            out_dir: str | Path | None = None, quiet: bool = False):
-        from .runner import run
-
-        return run(self, end=end, out_dir=out_dir, progress=progress, quiet=quiet)
 
     def positions(self) -> np.ndarray:
         return self.core.positions()
@@ -219,6 +193,4 @@ def open_simulation(case: Case, *, threads: int | None = None):
     """The simulation class the case's framework asks for."""
     if case.framework == "dem":
         return DemSimulation.from_case(case, threads=threads)
-    from .simulation import Simulation
-
     return Simulation.from_case(case, threads=threads)

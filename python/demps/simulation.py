@@ -25,10 +25,51 @@ from .case import Case, load_case
 from .geometry import KIND_DUMMY, KIND_FLUID, KIND_LOST, KIND_WALL, Particles, build_particles
 from .native import load_core
 
-__all__ = ["Simulation"]
+__all__ = ["CoreRun", "Simulation"]
 
 
-class Simulation:
+class CoreRun:
+    """What every run in the core offers the run loop: a `case`, the core
+    object `core` (with time, dt, step_count) and `from_case`."""
+
+    case: Case
+    core: Any
+
+    @classmethod
+    def from_case(cls, case: Case, **kwargs):
+        raise NotImplementedError
+
+    @classmethod
+    def from_file(cls, path: str | Path, **kwargs):
+        return cls.from_case(load_case(path), **kwargs)
+
+    @property
+    def time(self) -> float:
+        return float(self.core.time)
+
+    @property
+    def dt(self) -> float:
+        """Time step of the next step."""
+        return float(self.core.dt)
+
+    @property
+    def step_count(self) -> int:
+        return int(self.core.step_count)
+
+    @property
+    def dim(self) -> int:
+        return self.case.dim
+
+    def run(self, end: float | None = None, progress: bool = True,
+            out_dir: str | Path | None = None, quiet: bool = False):
+        """Run to `end` (default: the case's time.end) writing output to
+        `out_dir` (default: the case's output.directory). See `demps.runner.run`."""
+        from .runner import run
+
+        return run(self, end=end, out_dir=out_dir, progress=progress, quiet=quiet)
+
+
+class Simulation(CoreRun):
     """A case and its `_core.Simulation`. Build one with `from_case`/`from_file`."""
 
     def __init__(self, case: Case, particles: Particles, core_sim: Any):
@@ -53,31 +94,10 @@ class Simulation:
                               p.viscosity, case.sim_params())
         return cls(case, p, sim)
 
-    @classmethod
-    def from_file(cls, path: str | Path, **kwargs) -> "Simulation":
-        return cls.from_case(load_case(path), **kwargs)
-
     # -- state --
-    @property
-    def time(self) -> float:
-        return float(self.core.time)
-
-    @property
-    def dt(self) -> float:
-        """Time step of the next step."""
-        return float(self.core.dt)
-
-    @property
-    def step_count(self) -> int:
-        return int(self.core.step_count)
-
     @property
     def num_particles(self) -> int:
         return int(self.core.num_particles)
-
-    @property
-    def dim(self) -> int:
-        return self.case.dim
 
     @property
     def n0(self) -> float:
@@ -102,14 +122,6 @@ class Simulation:
         if summary.get("last"):
             self._last_stats = summary["last"]
         return summary
-
-    def run(self, end: float | None = None, progress: bool = True,
-            out_dir: str | Path | None = None, quiet: bool = False):
-        """Run to `end` (default: the case's time.end) writing output to
-        `out_dir` (default: the case's output.directory). See `demps.runner.run`."""
-        from .runner import run
-
-        return run(self, end=end, out_dir=out_dir, progress=progress, quiet=quiet)
 
     # -- arrays (copies, id order) --
     def positions(self) -> np.ndarray:

@@ -42,3 +42,11 @@ pub type Result<T> = std::result::Result<T, Error>;
 pub(crate) fn input_err<T>(field: &str, message: impl Into<String>) -> Result<T> {
     Err(Error::Input { field: field.to_string(), message: message.into() })
 }
+
+/// Every per-particle array has as many entries as there are positions.
+pub(crate) fn check_lengths(prefix: &str, n: usize, fields: &[(&str, usize)]) -> Result<()> {
+    match fields.iter().find(|(_, len)| *len != n) {
+        Some((name, len)) => input_err(&format!("{prefix}{name}"), format!("has {len} entries, positions has {n}")),
+        None => Ok(()),
+    }
+}

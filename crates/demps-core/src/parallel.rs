@@ -56,21 +56,13 @@ where
 /// 37-grain lump run 100 times per step).
 pub const SEQUENTIAL_BELOW: usize = 4096;
 
-/// `f(i, &mut s[i])` for every item, in parallel when the slice is large.
-pub fn for_each_mut<T: Send>(s: &mut [T], f: impl Fn(usize, &mut T) + Sync + Send) {
+/// `f(i, &mut s[i])` for every item, in parallel when the slice is large;
+/// true if any call returned true (every call runs either way).
+pub fn any_mut<T: Send>(s: &mut [T], f: impl Fn(usize, &mut T) -> bool + Sync + Send) -> bool {
     if s.len() < SEQUENTIAL_BELOW {
-        s.iter_mut().enumerate().for_each(|(i, x)| f(i, x));
+        s.iter_mut().enumerate().fold(false, |any, (i, x)| f(i, x) | any)
     } else {
-        s.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, x)| f(i, x));
-    }
-}
-
-/// True if `f(i)` holds for some i in 0..n, in parallel when n is large.
-pub fn any_index(n: usize, f: impl Fn(usize) -> bool + Sync + Send) -> bool {
-    if n < SEQUENTIAL_BELOW {
-        (0..n).any(f)
-    } else {
-        (0..n).into_par_iter().with_min_len(256).any(f)
+        s.par_iter_mut().enumerate().with_min_len(256).map(|(i, x)| f(i, x)).reduce(|| false, |a, b| a | b)
     }
 }
 

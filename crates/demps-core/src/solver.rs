@@ -11,7 +11,7 @@
 //! parameters alone: the workspace only holds buffers, so a restarted run
 //! repeats an uninterrupted one bit for bit.
 
-use crate::error::{input_err, Error, Result};
+use crate::error::{check_lengths, input_err, Error, Result};
 use crate::linalg::{Ic0, Jacobi, Pcg, Preconditioner, SolveStats};
 use crate::mps::collision::collision_impulses;
 use crate::mps::kernel::{higher_order_laplacian_coeff, LatticeReference};
@@ -79,16 +79,11 @@ impl<const D: usize> Simulation<D> {
         params.validate()?;
         params.scheme.validate_for_dim(D)?;
         let n = particles.len();
-        for (name, len) in [
-            ("velocities", particles.vel.len()),
-            ("kind", particles.kind.len()),
-            ("density", particles.density.len()),
-            ("viscosity", particles.viscosity.len()),
-        ] {
-            if len != n {
-                return input_err(name, format!("has {len} entries, positions has {n}"));
-            }
-        }
+        check_lengths(
+            "",
+            n,
+            &[("velocities", particles.vel.len()), ("kind", particles.kind.len()), ("density", particles.density.len()), ("viscosity", particles.viscosity.len())],
+        )?;
         if n == 0 {
             return input_err("positions", "no particles");
         }

@@ -408,6 +408,12 @@ fn linear_and_angular_momentum_are_conserved_to_round_off() {
     momentum_is_conserved::<3>();
 }
 
+/// The four walls of the square [0, side]², as planes facing inwards.
+fn square_box(side: f64) -> Vec<Plane<2>> {
+    let (lo, hi) = (Vector([0.0, 0.0]), Vector([side, side]));
+    [(lo, [1.0, 0.0]), (lo, [0.0, 1.0]), (hi, [-1.0, 0.0]), (hi, [0.0, -1.0])].into_iter().map(|(point, n)| Plane { point, normal: Vector(n), material: 0 }).collect()
+}
+
 #[test]
 fn energy_never_grows_in_a_closed_box() {
     // A frictional, damped gas between four planes without gravity: the
@@ -429,12 +435,7 @@ fn energy_never_grows_in_a_closed_box() {
     let zeta = 0.2;
     mat.normal_damping = 2.0 * zeta * (0.005f64 * 1e4).sqrt();
     mat.shear_damping = mat.normal_damping / 3.0;
-    let box_planes = vec![
-        Plane { point: Vector([0.0, 0.0]), normal: Vector([1.0, 0.0]), material: 0 },
-        Plane { point: Vector([0.0, 0.0]), normal: Vector([0.0, 1.0]), material: 0 },
-        Plane { point: Vector([0.14, 0.14]), normal: Vector([-1.0, 0.0]), material: 0 },
-        Plane { point: Vector([0.14, 0.14]), normal: Vector([0.0, -1.0]), material: 0 },
-    ];
+    let box_planes = square_box(0.14);
     let mut dem = Dem::new(g, WallDisks::default(), box_planes, vec![mat], params(1, Vector::zero())).unwrap();
     let mut last_free = dem.energy().total();
     let e0 = last_free;
@@ -532,12 +533,7 @@ fn a_small_skin_with_rebuilds_gives_the_same_run_as_a_large_one() {
         let g = grains(&pos, &vel, 0.5 * d, 0.01);
         let mut mat = material(1e4, 1.0, 0.3, false);
         mat.no_tension = true;
-        let planes = vec![
-            Plane { point: Vector([0.0, 0.0]), normal: Vector([1.0, 0.0]), material: 0 },
-            Plane { point: Vector([0.0, 0.0]), normal: Vector([0.0, 1.0]), material: 0 },
-            Plane { point: Vector([0.08, 0.08]), normal: Vector([-1.0, 0.0]), material: 0 },
-            Plane { point: Vector([0.08, 0.08]), normal: Vector([0.0, -1.0]), material: 0 },
-        ];
+        let planes = square_box(0.08);
         let mut p = params(200, Vector([0.0, -9.81]));
         p.skin = skin;
         let mut dem = Dem::new(g, WallDisks::default(), planes, vec![mat], p).unwrap();

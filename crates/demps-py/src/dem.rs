@@ -8,27 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::{get, req, SimulationError};
-
-enum Inner {
-    D2(Dem<2>),
-    D3(Dem<3>),
-}
-
-macro_rules! with_dem {
-    ($self:expr, $s:ident => $body:expr) => {
-        match &$self.inner {
-            Inner::D2($s) => $body,
-            Inner::D3($s) => $body,
-        }
-    };
-    (mut $self:expr, $s:ident => $body:expr) => {
-        match &mut $self.inner {
-            Inner::D2($s) => $body,
-            Inner::D3($s) => $body,
-        }
-    };
-}
+use crate::{get, req, ByDim, SimulationError};
 
 fn rows<const D: usize>(name: &str, a: &PyReadonlyArray2<f64>, n: usize) -> PyResult<Vec<Vector<D>>> {
     let a = a.as_array();
@@ -148,7 +128,7 @@ fn array2<'py, const D: usize>(py: Python<'py>, v: impl Iterator<Item = [f64; D]
 /// A dry DEM run in 2D or 3D: grains, fixed wall disks and planes.
 #[pyclass(module = "demps._core")]
 pub struct DemSimulation {
-    inner: Inner,
+    inner: ByDim<Dem<2>, Dem<3>>,
     /// Outer step [s] (time.dt of the case); each is `substeps` sub-steps.
     dt: f64,
     last: DemStats,
@@ -176,34 +156,31 @@ impl DemSimulation {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(PyValueError::new_err(format!("params.dt: {dt} must be > 0")));
         }
-        let inner = match dim {
-            2 => Inner::D2(build::<2>(&positions, &velocities, &radius, &mass, &material, &ids, walls, planes, materials, params)?),
-            3 => Inner::D3(build::<3>(&positions, &velocities, &radius, &mass, &material, &ids, walls, planes, materials, params)?),
-            _ => return Err(PyValueError::new_err(format!("dim: {dim}, expected 2 or 3"))),
-        };
+        let inner = ByDim::build(
+            dim,
+            || build::<2>(&positions, &velocities, &radius, &mass, &material, &ids, walls, planes, materials, params),
+            || build::<3>(&positions, &velocities, &radius, &mass, &material, &ids, walls, planes, materials, params),
+        )?;
         Ok(DemSimulation { inner, dt, last: DemStats::default() })
     }
 
     /// Bond every cohesive pair closer than (1 + tolerance) × contact distance.
     fn bond_touching(&mut self, tolerance: f64) -> usize {
-        with_dem!(mut self, s => s.bond_touching(tolerance))
+        on_dim!(&mut self.inner, s => s.bond_touching(tolerance))
     }
 
     /// The explicit limits the sub-step exceeds, one message each.
     fn stability_warnings(&self) -> Vec<String> {
-        with_dem!(self, s => s.stability_warnings(self.dt / s.params.substeps as f64).into_iter().map(|w| w.message).collect())
+        on_dim!(&self.inner, s => s.stability_warnings(self.dt / s.params.substeps as f64).into_iter().map(|w| w.message).collect())
     }
 
     #[getter]
     fn dim(&self) -> usize {
-        match self.inner {
-            Inner::D2(_) => 2,
-            Inner::D3(_) => 3,
-        }
+        self.inner.dim()
     }
     #[getter]
     fn time(&self) -> f64 {
-        with_dem!(self, s => s.time)
+        on_dim!(&self.inner, s => s.time)
     }
     #[getter]
     fn dt(&self) -> f64 {
@@ -211,15 +188,15 @@ impl DemSimulation {
     }
     #[getter]
     fn step_count(&self) -> u64 {
-        with_dem!(self, s => s.step_count)
+        on_dim!(&self.inner, s => s.step_count)
     }
     #[getter]
     fn substeps(&self) -> usize {
-        with_dem!(self, s => s.params.substeps)
+        on_dim!(&self.inner, s => s.params.substeps)
     }
     #[getter]
     fn num_grains(&self) -> usize {
-        with_dem!(self, s => s.grains.len())
+        on_dim!(&self.inner, s => s.grains.len())
     }
     #[getter]
     fn last(&self, py: Python<'_>) -> PyResult<Py<PyDict>> {
@@ -235,7 +212,7 @@ impl DemSimulation {
         let mut last = self.last;
         let dt = self.dt;
         let r = py.detach(|| {
-            with_dem!(mut self, s => s.advance(t_end, dt, max_wall_seconds, |st| {
+            on_dim!(&mut self.inner, s => s.advance(t_end, dt, max_wall_seconds, |st| {
                 updates += st.contact_updates;
                 rebuilds += st.rebuilds;
                 broken += st.broken;
@@ -255,17 +232,17 @@ impl DemSimulation {
     }
 
     fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        with_dem!(self, s => array2(py, s.grains.pos.iter().map(|v| v.0)))
+        on_dim!(&self.inner, s => array2(py, s.grains.pos.iter().map(|v| v.0)))
     }
     fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        with_dem!(self, s => array2(py, s.grains.vel.iter().map(|v| v.0)))
+        on_dim!(&self.inner, s => array2(py, s.grains.vel.iter().map(|v| v.0)))
     }
     /// Angular velocity (n, 3); only z is non-zero in 2D.
     fn spin<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        with_dem!(self, s => array2(py, s.grains.spin.iter().copied()))
+        on_dim!(&self.inner, s => array2(py, s.grains.spin.iter().copied()))
     }
     fn coordination<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
-        PyArray1::from_vec(py, with_dem!(self, s => s.coordination().into_iter().map(|c| c as u32).collect()))
+        PyArray1::from_vec(py, on_dim!(&self.inner, s => s.coordination().into_iter().map(|c| c as u32).collect()))
     }
 
     /// The contacts now: ids (k, 2), a and b (k, dim) the two centres (for
@@ -273,7 +250,7 @@ impl DemSimulation {
     /// tangential_force, bonded, with_wall.
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        with_dem!(self, s => {
+        on_dim!(&self.inner, s => {
             let c = s.contact_network();
             d.set_item("ids", PyArray1::from_vec(py, c.iter().flat_map(|r| [r.ids.0, r.ids.1]).collect()).reshape([c.len(), 2]).expect("shape"))?;
             d.set_item("a", array2(py, c.iter().map(|r| r.a.0)))?;
@@ -290,7 +267,7 @@ impl DemSimulation {
     /// id_b, tension [N], position (k, dim).
     fn take_broken<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        with_dem!(mut self, s => {
+        on_dim!(&mut self.inner, s => {
             let b = std::mem::take(&mut s.broken);
             d.set_item("time", PyArray1::from_vec(py, b.iter().map(|x| x.time).collect()))?;
             d.set_item("id_a", PyArray1::from_vec(py, b.iter().map(|x| x.ids.0).collect()))?;
@@ -303,7 +280,7 @@ impl DemSimulation {
 
     /// Kinetic, rotational, spring and potential energy [J].
     fn energy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let e = with_dem!(self, s => s.energy());
+        let e = on_dim!(&self.inner, s => s.energy());
         let d = PyDict::new(py);
         d.set_item("kinetic", e.kinetic)?;
         d.set_item("rotational", e.rotational)?;

@@ -10,30 +10,44 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-mod dem;
 
 create_exception!(_core, SimulationError, PyRuntimeError, "A run failed: non-finite values, a particle through a wall, or a Courant violation.");
 
-enum Inner {
-    D2(Sim<2>),
-    D3(Sim<3>),
+/// A 2D or a 3D instance of one dimension-generic core type.
+pub(crate) enum ByDim<A, B> {
+    D2(A),
+    D3(B),
 }
 
-/// Run `$body` with `$s` bound to the 2D or 3D simulation.
-macro_rules! with_sim {
-    ($self:expr, $s:ident => $body:expr) => {
-        match &$self.inner {
-            Inner::D2($s) => $body,
-            Inner::D3($s) => $body,
+impl<A, B> ByDim<A, B> {
+    /// Build the instance `dim` asks for (2 or 3).
+    pub(crate) fn build(dim: usize, d2: impl FnOnce() -> PyResult<A>, d3: impl FnOnce() -> PyResult<B>) -> PyResult<Self> {
+        match dim {
+            2 => Ok(ByDim::D2(d2()?)),
+            3 => Ok(ByDim::D3(d3()?)),
+            _ => Err(PyValueError::new_err(format!("dim: {dim}, expected 2 or 3"))),
         }
-    };
-    (mut $self:expr, $s:ident => $body:expr) => {
-        match &mut $self.inner {
-            Inner::D2($s) => $body,
-            Inner::D3($s) => $body,
+    }
+    pub(crate) fn dim(&self) -> usize {
+        match self {
+            ByDim::D2(_) => 2,
+            ByDim::D3(_) => 3,
+        }
+    }
+}
+
+/// Run `$body` with `$s` bound to the 2D or 3D value of a `ByDim`
+/// (pass `&x` or `&mut x`).
+macro_rules! on_dim {
+    ($inner:expr, $s:ident => $body:expr) => {
+        match $inner {
+            $crate::ByDim::D2($s) => $body,
+            $crate::ByDim::D3($s) => $body,
         }
     };
 }
+
+mod dem;
 
 const PARAM_KEYS: &[&str] = &[
     "l0", "re_number_density", "re_laplacian", "surface_beta", "gravity", "dt", "adaptive_dt", "courant_max", "dt_min", "dt_max",
@@ -183,7 +197,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &StepStats) -> PyResult<Bound<'py, PyDict
 /// An MPS simulation in 2D or 3D.
 #[pyclass(module = "demps._core")]
 struct Simulation {
-    inner: Inner,
+    inner: ByDim<Sim<2>, Sim<3>>,
 }
 
 /// Gather a per-particle field into the original particle order.
@@ -214,58 +228,55 @@ impl Simulation {
         viscosity: PyReadonlyArray1<f64>,
         params: &Bound<'_, PyDict>,
     ) -> PyResult<Self> {
-        let inner = match dim {
-            2 => Inner::D2(build::<2>(&positions, &velocities, &kind, &density, &viscosity, params)?),
-            3 => Inner::D3(build::<3>(&positions, &velocities, &kind, &density, &viscosity, params)?),
-            _ => return Err(PyValueError::new_err(format!("dim: {dim}, expected 2 or 3"))),
-        };
+        let inner = ByDim::build(
+            dim,
+            || build::<2>(&positions, &velocities, &kind, &density, &viscosity, params),
+            || build::<3>(&positions, &velocities, &kind, &density, &viscosity, params),
+        )?;
         Ok(Simulation { inner })
     }
 
     #[getter]
     fn dim(&self) -> usize {
-        match self.inner {
-            Inner::D2(_) => 2,
-            Inner::D3(_) => 3,
-        }
+        self.inner.dim()
     }
     #[getter]
     fn time(&self) -> f64 {
-        with_sim!(self, s => s.time)
+        on_dim!(&self.inner, s => s.time)
     }
     #[getter]
     fn step_count(&self) -> u64 {
-        with_sim!(self, s => s.step_count)
+        on_dim!(&self.inner, s => s.step_count)
     }
     #[getter]
     fn dt(&self) -> f64 {
-        with_sim!(self, s => s.dt)
+        on_dim!(&self.inner, s => s.dt)
     }
     #[getter]
     fn n0(&self) -> f64 {
-        with_sim!(self, s => s.reference.n0)
+        on_dim!(&self.inner, s => s.reference.n0)
     }
     #[getter]
     fn n0_laplacian(&self) -> f64 {
-        with_sim!(self, s => s.reference_laplacian.n0)
+        on_dim!(&self.inner, s => s.reference_laplacian.n0)
     }
     #[getter]
     fn lambda_laplacian(&self) -> f64 {
-        with_sim!(self, s => s.reference_laplacian.lambda)
+        on_dim!(&self.inner, s => s.reference_laplacian.lambda)
     }
     #[getter]
     fn num_particles(&self) -> usize {
-        with_sim!(self, s => s.particles.len())
+        on_dim!(&self.inner, s => s.particles.len())
     }
     /// Neighbour pairs stored in the last neighbour list.
     #[getter]
     fn neighbour_pairs(&self) -> usize {
-        with_sim!(self, s => s.neighbour_pairs())
+        on_dim!(&self.inner, s => s.neighbour_pairs())
     }
 
     /// One step; returns its statistics.
     fn step<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let r = py.detach(|| with_sim!(mut self, s => s.step()));
+        let r = py.detach(|| on_dim!(&mut self.inner, s => s.step()));
         let st = r.map_err(|e| SimulationError::new_err(e.to_string()))?;
         stats_dict(py, &st)
     }
@@ -277,7 +288,7 @@ impl Simulation {
         let start = std::time::Instant::now();
         let (mut total, mut max) = (0usize, 0usize);
         let r = py.detach(|| {
-            with_sim!(mut self, s => s.advance(t_end, max_wall_seconds, |st| {
+            on_dim!(&mut self.inner, s => s.advance(t_end, max_wall_seconds, |st| {
                 total += st.ppe.iterations;
                 max = max.max(st.ppe.iterations);
             }))
@@ -288,30 +299,30 @@ impl Simulation {
         d.set_item("ppe_iterations_total", total)?;
         d.set_item("ppe_iterations_max", max)?;
         d.set_item("wall_seconds", start.elapsed().as_secs_f64())?;
-        d.set_item("last", stats_dict(py, &with_sim!(self, s => s.last))?)?;
+        d.set_item("last", stats_dict(py, &on_dim!(&self.inner, s => s.last))?)?;
         Ok(d)
     }
 
     fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        with_sim!(self, s => vectors(py, s, &s.particles.pos))
+        on_dim!(&self.inner, s => vectors(py, s, &s.particles.pos))
     }
     fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        with_sim!(self, s => vectors(py, s, &s.particles.vel))
+        on_dim!(&self.inner, s => vectors(py, s, &s.particles.vel))
     }
     fn pressure<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.pressure[k])))
+        PyArray1::from_vec(py, on_dim!(&self.inner, s => by_id(s, |k| s.particles.pressure[k])))
     }
     fn number_density<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.number_density[k])))
+        PyArray1::from_vec(py, on_dim!(&self.inner, s => by_id(s, |k| s.particles.number_density[k])))
     }
     fn density<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.density[k])))
+        PyArray1::from_vec(py, on_dim!(&self.inner, s => by_id(s, |k| s.particles.density[k])))
     }
     fn kind<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
-        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.kind[k] as u8)))
+        PyArray1::from_vec(py, on_dim!(&self.inner, s => by_id(s, |k| s.particles.kind[k] as u8)))
     }
     fn free_surface<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
-        PyArray1::from_vec(py, with_sim!(self, s => by_id(s, |k| s.particles.free_surface[k])))
+        PyArray1::from_vec(py, on_dim!(&self.inner, s => by_id(s, |k| s.particles.free_surface[k])))
     }
 }
 

@@ -19,8 +19,8 @@ use super::grains::{Grains, Plane, WallDisks};
 use super::kinematics::{spin_add, spin_cross, Spin};
 use super::material::{ContactMaterial, LawTable};
 use super::pairs::{PairList, PairSlot, Partner};
-use crate::error::{input_err, Error, Result};
-use crate::parallel::{any_index, for_each_mut};
+use crate::error::{check_lengths, input_err, Error, Result};
+use crate::parallel::any_mut;
 use crate::vector::Vector;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -113,19 +113,19 @@ pub struct Dem<const D: usize> {
 impl<const D: usize> Dem<D> {
     pub fn new(grains: Grains<D>, walls: WallDisks<D>, planes: Vec<Plane<D>>, materials: Vec<ContactMaterial>, params: DemParams<D>) -> Result<Self> {
         let n = grains.len();
-        for (name, len) in [
-            ("velocities", grains.vel.len()),
-            ("spin", grains.spin.len()),
-            ("radius", grains.radius.len()),
-            ("mass", grains.mass.len()),
-            ("inertia", grains.inertia.len()),
-            ("material", grains.material.len()),
-            ("id", grains.id.len()),
-        ] {
-            if len != n {
-                return input_err(&format!("grains.{name}"), format!("has {len} entries, positions has {n}"));
-            }
-        }
+        check_lengths(
+            "grains.",
+            n,
+            &[
+                ("velocities", grains.vel.len()),
+                ("spin", grains.spin.len()),
+                ("radius", grains.radius.len()),
+                ("mass", grains.mass.len()),
+                ("inertia", grains.inertia.len()),
+                ("material", grains.material.len()),
+                ("id", grains.id.len()),
+            ],
+        )?;
         if params.substeps == 0 {
             return input_err("dem.substeps", "must be >= 1");
         }
@@ -198,13 +198,13 @@ impl<const D: usize> Dem<D> {
         // grains since the last step, as the MPS step does).
         self.rebuild();
         for _ in 0..self.params.substeps {
-            self.evaluate_pairs(sub);
+            if self.evaluate_pairs(sub) {
+                self.log_breaks(&mut stats);
+            }
             stats.contact_updates += self.pairs.slots.len() as u64;
-            self.log_breaks(&mut stats);
-            self.integrate(sub);
+            let moved_too_far = self.integrate(sub, half_skin2);
             self.time += sub;
-            let (pos, built) = (&self.grains.pos, &self.pairs.built_at);
-            if any_index(pos.len(), |i| (pos[i] - built[i]).norm_squared() > half_skin2) {
+            if moved_too_far {
                 self.pairs.flush(&mut self.contacts);
                 self.rebuild();
                 stats.rebuilds += 1;
@@ -237,9 +237,13 @@ impl<const D: usize> Dem<D> {
         Ok(steps)
     }
 
-    fn evaluate_pairs(&mut self, dt: f64) {
+    /// Every candidate pair for one sub-step; true if a bond broke.
+    fn evaluate_pairs(&mut self, dt: f64) -> bool {
         let (g, walls, planes, laws) = (&self.grains, &self.walls, &self.planes, &self.laws);
-        for_each_mut(&mut self.pairs.slots, |_, s| evaluate_slot(s, g, walls, planes, laws, dt));
+        any_mut(&mut self.pairs.slots, |_, s| {
+            evaluate_slot(s, g, walls, planes, laws, dt);
+            s.broke.is_some()
+        })
     }
 
     fn log_breaks(&mut self, stats: &mut DemStats) {
@@ -257,12 +261,14 @@ impl<const D: usize> Dem<D> {
         }
     }
 
-    fn integrate(&mut self, dt: f64) {
+    /// Kick and drift every grain; true if one has moved more than half
+    /// the skin (squared: `half_skin2`) since the candidate list was built.
+    fn integrate(&mut self, dt: f64, half_skin2: f64) -> bool {
         let g = &mut self.grains;
         let (pairs, ext, gravity) = (&self.pairs, &self.external_acceleration, self.params.gravity);
         let (mass, inertia) = (&g.mass, &g.inertia);
         // Velocities and spins first (forces at x^k), then positions.
-        let kick = |i: usize, v: &mut Vector<D>, w: &mut Spin, x: &mut Vector<D>| {
+        let kick_drift = |i: usize, v: &mut Vector<D>, w: &mut Spin, x: &mut Vector<D>| {
             let (f, t) = pairs.gather(i);
             if mass[i].is_finite() {
                 *v += (f * (1.0 / mass[i]) + gravity + ext[i]) * dt;
@@ -271,15 +277,20 @@ impl<const D: usize> Dem<D> {
                 spin_add(w, &t, dt / inertia[i]);
             }
             *x += *v * dt;
+            (*x - pairs.built_at[i]).norm_squared() > half_skin2
         };
         let (vel, spin, pos) = (&mut g.vel, &mut g.spin, &mut g.pos);
         if pos.len() < crate::parallel::SEQUENTIAL_BELOW {
-            for i in 0..pos.len() {
-                kick(i, &mut vel[i], &mut spin[i], &mut pos[i]);
-            }
+            (0..pos.len()).fold(false, |any, i| kick_drift(i, &mut vel[i], &mut spin[i], &mut pos[i]) | any)
         } else {
             use rayon::prelude::*;
-            vel.par_iter_mut().zip(spin.par_iter_mut()).zip(pos.par_iter_mut()).enumerate().with_min_len(256).for_each(|(i, ((v, w), x))| kick(i, v, w, x));
+            vel.par_iter_mut()
+                .zip(spin.par_iter_mut())
+                .zip(pos.par_iter_mut())
+                .enumerate()
+                .with_min_len(256)
+                .map(|(i, ((v, w), x))| kick_drift(i, v, w, x))
+                .reduce(|| false, |a, b| a | b)
         }
     }
 
