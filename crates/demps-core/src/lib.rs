@@ -6,10 +6,13 @@
 //!
 //! Layout: [`neighbour`] (cell grid, neighbour list) · [`mps`] (weight,
 //! operators, surface test, PPE) · [`linalg`] (CSR, preconditioners, PCG)
-//! · [`scheme`] (which pieces a run uses) · [`solver`] (the time step).
+//! · [`scheme`] (which pieces a run uses) · [`solver`] (the time step)
+//! · [`dem`] (contact law, grains, sub-cycled integrator) · [`framework`]
+//! (what acts on the solid phase after the MPS step: DEM or rigid bodies).
 
 pub mod dem;
 pub mod error;
+pub mod framework;
 pub mod linalg;
 pub mod mps;
 pub mod neighbour;

@@ -21,6 +21,11 @@ pub enum Kind {
     /// Spray that left the domain above the walls: removed from every
     /// interaction and frozen where it left (counted, not an error).
     Lost = 3,
+    /// A particle of the solid phase (two-fluid's heavy phase, a DEM grain
+    /// of dem-mps, a rigid-body particle): in the MPS step it is a fluid
+    /// particle of its own density and viscosity; the solid framework acts
+    /// on it after the step. Never shifted, so the phases stay apart.
+    Solid = 4,
 }
 
 impl Kind {
@@ -30,13 +35,14 @@ impl Kind {
             1 => Some(Kind::Wall),
             2 => Some(Kind::Dummy),
             3 => Some(Kind::Lost),
+            4 => Some(Kind::Solid),
             _ => None,
         }
     }
     /// Takes part in the pressure solve and pressure gradient.
     #[inline]
     pub fn has_pressure(self) -> bool {
-        matches!(self, Kind::Fluid | Kind::Wall)
+        matches!(self, Kind::Fluid | Kind::Wall | Kind::Solid)
     }
     /// Present in the neighbourhood of others.
     #[inline]
@@ -45,7 +51,7 @@ impl Kind {
     }
     #[inline]
     pub fn moves(self) -> bool {
-        self == Kind::Fluid
+        matches!(self, Kind::Fluid | Kind::Solid)
     }
 }
 
@@ -67,7 +73,13 @@ pub struct Particles<const D: usize> {
     pub free_surface: Vec<bool>,
     /// Original index of each stored particle.
     pub id: Vec<u32>,
+    /// Rigid body of each particle, [`NO_BODY`] for none; empty when the run
+    /// has no rigid bodies.
+    pub body: Vec<u32>,
 }
+
+/// `Particles::body` of a particle that belongs to no rigid body.
+pub const NO_BODY: u32 = u32::MAX;
 
 impl<const D: usize> Particles<D> {
     pub fn len(&self) -> usize {

@@ -6,12 +6,14 @@
 //! 4. pressure Poisson equation, solved by PCG  (Koshizuka & Oka 1996)
 //! 5. pressure correction u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ (eq. 9)
 //! 6. particle shifting, when the scheme asks for it
+//! 7. the solid framework on the solid particles ([`crate::framework`])
 //!
 //! [`Simulation::step`] is a function of the particle state and the
 //! parameters alone: the workspace only holds buffers, so a restarted run
 //! repeats an uninterrupted one bit for bit.
 
 use crate::error::{check_lengths, input_err, Error, Result};
+use crate::framework::Solids;
 use crate::linalg::{Ic0, Jacobi, Pcg, Preconditioner, SolveStats};
 use crate::mps::collision::collision_impulses;
 use crate::mps::kernel::{higher_order_laplacian_coeff, LatticeReference};
@@ -71,6 +73,8 @@ pub struct Simulation<const D: usize> {
     /// Time step of the next step.
     pub dt: f64,
     pub last: StepStats,
+    /// What acts on the solid phase after the MPS step.
+    pub solids: Solids<D>,
     ws: Workspace<D>,
 }
 
@@ -111,9 +115,24 @@ impl<const D: usize> Simulation<D> {
         let reference = LatticeReference::compute::<D>(params.l0, s.re_number_density * params.l0);
         let reference_laplacian = LatticeReference::compute::<D>(params.l0, s.re_laplacian * params.l0);
         let dt = params.time.dt;
-        let mut sim = Simulation { particles, params, reference, reference_laplacian, time: 0.0, step_count: 0, dt, last: StepStats::default(), ws: Workspace::default() };
+        let mut sim = Simulation { particles, params, reference, reference_laplacian, time: 0.0, step_count: 0, dt, last: StepStats::default(), solids: Solids::None, ws: Workspace::default() };
         sim.initial_number_density();
         Ok(sim)
+    }
+
+    /// Install the solid framework (after `new`, before the first step).
+    pub fn set_solids(&mut self, solids: Solids<D>) {
+        let p = &mut self.particles;
+        p.body.clear();
+        if let Solids::Rigid(b) = &solids {
+            p.body.resize(p.len(), crate::particles::NO_BODY);
+            for (k, body) in b.bodies.iter().enumerate() {
+                for &i in &body.particles {
+                    p.body[i as usize] = k as u32;
+                }
+            }
+        }
+        self.solids = solids;
     }
 
     /// n and surface flags of the initial state, so that frame 0 shows them.
@@ -184,7 +203,7 @@ impl<const D: usize> Simulation<D> {
             let p = &mut self.particles;
             let ws = &mut self.ws;
             ws.acc.resize(p.len(), Vector::zero());
-            viscous_acceleration(&p.pos, &p.vel, &p.kind, &p.density, &p.viscosity, &ws.nl, re_l, lap_coeff, &mut ws.acc);
+            viscous_acceleration(&p.pos, &p.vel, &p.kind, &p.body, &p.density, &p.viscosity, &ws.nl, re_l, lap_coeff, &mut ws.acc);
             ws.pos_old.clear();
             ws.pos_old.extend_from_slice(&p.pos);
             let acc = &ws.acc;
@@ -239,6 +258,7 @@ impl<const D: usize> Simulation<D> {
                     Laplacian::HigherOrder => higher_order_laplacian_coeff::<D>(l0, re_l),
                 },
             },
+            pair_density: scheme.pair_density,
             compressibility_diag: scheme.compressibility / (dt * dt),
         };
         let nstar = &p.number_density;
@@ -290,6 +310,9 @@ impl<const D: usize> Simulation<D> {
             let dr = &ws.acc;
             p.pos.par_iter_mut().enumerate().for_each(|(i, r)| *r += dr[i]);
         }
+
+        // 7. The solid framework (DEM contacts or rigid-body projection).
+        self.solids.after_step(&mut self.particles, &self.ws.pos_old, dt)?;
 
         self.time += dt;
         self.step_count += 1;

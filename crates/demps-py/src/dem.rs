@@ -1,5 +1,7 @@
 //! Binding of the DEM alone (`demps._core.DemSimulation`): dry granular runs.
 //! Grains keep the order they were given in; ids name them in contact keys.
+//! The builders and the contact/bond dictionaries also serve the DEM of a
+//! coupled DEM-MPS run (`Simulation.attach_dem`).
 
 use demps_core::dem::{ContactMaterial, Dem, DemParams, DemStats, Grains, Plane, WallDisks};
 use demps_core::Vector;
@@ -52,7 +54,7 @@ fn vector<const D: usize>(v: Vec<f64>, what: &str) -> PyResult<Vector<D>> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn build<const D: usize>(
+pub(crate) fn build<const D: usize>(
     pos: &PyReadonlyArray2<f64>,
     vel: &PyReadonlyArray2<f64>,
     radius: &PyReadonlyArray1<f64>,
@@ -107,7 +109,7 @@ fn build<const D: usize>(
     Dem::new(grains, w, pl, mats, p).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
-fn stats_dict<'py>(py: Python<'py>, s: &DemStats) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn stats_dict<'py>(py: Python<'py>, s: &DemStats) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("time", s.time)?;
     d.set_item("contacts", s.contacts)?;
@@ -119,7 +121,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &DemStats) -> PyResult<Bound<'py, PyDict>
     Ok(d)
 }
 
-fn array2<'py, const D: usize>(py: Python<'py>, v: impl Iterator<Item = [f64; D]>) -> Bound<'py, PyArray2<f64>> {
+pub(crate) fn array2<'py, const D: usize>(py: Python<'py>, v: impl Iterator<Item = [f64; D]>) -> Bound<'py, PyArray2<f64>> {
     let flat: Vec<f64> = v.flat_map(|x| x.into_iter()).collect();
     let n = flat.len() / D;
     PyArray1::from_vec(py, flat).reshape([n, D]).expect("shape")
@@ -212,12 +214,14 @@ impl DemSimulation {
         let mut last = self.last;
         let dt = self.dt;
         let r = py.detach(|| {
-            on_dim!(&mut self.inner, s => s.advance(t_end, dt, max_wall_seconds, |st| {
-                updates += st.contact_updates;
-                rebuilds += st.rebuilds;
-                broken += st.broken;
-                last = *st;
-            }))
+            crate::in_pool(|| {
+                on_dim!(&mut self.inner, s => s.advance(t_end, dt, max_wall_seconds, |st| {
+                    updates += st.contact_updates;
+                    rebuilds += st.rebuilds;
+                    broken += st.broken;
+                    last = *st;
+                }))
+            })
         });
         self.last = last;
         let steps = r.map_err(|e| SimulationError::new_err(e.to_string()))?;
@@ -249,33 +253,13 @@ impl DemSimulation {
     /// a plane, the contact point), normal_force (> 0 compression),
     /// tangential_force, bonded, with_wall.
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        on_dim!(&self.inner, s => {
-            let c = s.contact_network();
-            d.set_item("ids", PyArray1::from_vec(py, c.iter().flat_map(|r| [r.ids.0, r.ids.1]).collect()).reshape([c.len(), 2]).expect("shape"))?;
-            d.set_item("a", array2(py, c.iter().map(|r| r.a.0)))?;
-            d.set_item("b", array2(py, c.iter().map(|r| r.b.0)))?;
-            d.set_item("normal_force", PyArray1::from_vec(py, c.iter().map(|r| r.normal_force).collect()))?;
-            d.set_item("tangential_force", PyArray1::from_vec(py, c.iter().map(|r| r.tangential_force).collect()))?;
-            d.set_item("bonded", PyArray1::from_vec(py, c.iter().map(|r| r.bonded).collect()))?;
-            d.set_item("with_wall", PyArray1::from_vec(py, c.iter().map(|r| r.with_wall).collect()))?;
-        });
-        Ok(d)
+        on_dim!(&self.inner, s => contacts_dict(py, s))
     }
 
     /// Bonds broken since the last call (and forget them): time, id_a,
     /// id_b, tension [N], position (k, dim).
     fn take_broken<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        on_dim!(&mut self.inner, s => {
-            let b = std::mem::take(&mut s.broken);
-            d.set_item("time", PyArray1::from_vec(py, b.iter().map(|x| x.time).collect()))?;
-            d.set_item("id_a", PyArray1::from_vec(py, b.iter().map(|x| x.ids.0).collect()))?;
-            d.set_item("id_b", PyArray1::from_vec(py, b.iter().map(|x| x.ids.1).collect()))?;
-            d.set_item("tension", PyArray1::from_vec(py, b.iter().map(|x| x.tension).collect()))?;
-            d.set_item("position", array2(py, b.iter().map(|x| x.position.0)))?;
-        });
-        Ok(d)
+        on_dim!(&mut self.inner, s => broken_dict(py, s))
     }
 
     /// Kinetic, rotational, spring and potential energy [J].
@@ -288,4 +272,28 @@ impl DemSimulation {
         d.set_item("potential", e.potential)?;
         Ok(d)
     }
+}
+
+pub(crate) fn contacts_dict<'py, const D: usize>(py: Python<'py>, s: &Dem<D>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let c = s.contact_network();
+    d.set_item("ids", PyArray1::from_vec(py, c.iter().flat_map(|r| [r.ids.0, r.ids.1]).collect()).reshape([c.len(), 2]).expect("shape"))?;
+    d.set_item("a", array2(py, c.iter().map(|r| r.a.0)))?;
+    d.set_item("b", array2(py, c.iter().map(|r| r.b.0)))?;
+    d.set_item("normal_force", PyArray1::from_vec(py, c.iter().map(|r| r.normal_force).collect()))?;
+    d.set_item("tangential_force", PyArray1::from_vec(py, c.iter().map(|r| r.tangential_force).collect()))?;
+    d.set_item("bonded", PyArray1::from_vec(py, c.iter().map(|r| r.bonded).collect()))?;
+    d.set_item("with_wall", PyArray1::from_vec(py, c.iter().map(|r| r.with_wall).collect()))?;
+    Ok(d)
+}
+
+pub(crate) fn broken_dict<'py, const D: usize>(py: Python<'py>, s: &mut Dem<D>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let b = std::mem::take(&mut s.broken);
+    d.set_item("time", PyArray1::from_vec(py, b.iter().map(|x| x.time).collect()))?;
+    d.set_item("id_a", PyArray1::from_vec(py, b.iter().map(|x| x.ids.0).collect()))?;
+    d.set_item("id_b", PyArray1::from_vec(py, b.iter().map(|x| x.ids.1).collect()))?;
+    d.set_item("tension", PyArray1::from_vec(py, b.iter().map(|x| x.tension).collect()))?;
+    d.set_item("position", array2(py, b.iter().map(|x| x.position.0)))?;
+    Ok(d)
 }

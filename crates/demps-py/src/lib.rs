@@ -2,7 +2,8 @@
 //! arrays in and out, parameters from a dict, errors as Python exceptions.
 //! The time loop stays in Rust; Python sees the state between `advance` calls.
 
-use demps_core::scheme::{Gradient, Laplacian, SourceTerm, SurfaceTest};
+use demps_core::scheme::{Gradient, Laplacian, PairDensity, SourceTerm, SurfaceTest};
+use demps_core::framework::{DemCoupling, RigidBodies, Solids};
 use demps_core::{Kind, Params, Particles, PpeParams, Preconditioner, Scheme, Simulation as Sim, StepStats, TimeParams, Vector};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyArrayMethods};
 use pyo3::create_exception;
@@ -54,6 +55,7 @@ const PARAM_KEYS: &[&str] = &[
     "collision_distance", "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations", "compressibility",
     "source_relaxation", "clamp_negative_pressure", "domain_min", "domain_max", "neighbour_skin", "scheme",
     "escape_height", "surface_asymmetry", "shifting", "gradient_correction", "source", "gradient", "laplacian", "surface",
+    "pair_density",
 ];
 
 pub(crate) fn get<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<T>> {
@@ -119,6 +121,7 @@ fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
     piece!(s.gradient, "gradient", Gradient);
     piece!(s.laplacian, "laplacian", Laplacian);
     piece!(s.surface, "surface", SurfaceTest);
+    piece!(s.pair_density, "pair_density", PairDensity);
     let pre: String = get(d, "preconditioner")?.unwrap_or_else(|| "ic0".into());
     let dt: f64 = req(d, "dt")?;
     let p = Params {
@@ -172,7 +175,7 @@ fn build<const D: usize>(
         p.vel.push(Vector(std::array::from_fn(|k| vel[[i, k]])));
     }
     for (i, &k) in kind.as_array().iter().enumerate() {
-        p.kind.push(Kind::from_u8(k).ok_or_else(|| PyValueError::new_err(format!("kind: particle {i} has kind {k}; 0 fluid, 1 wall, 2 dummy")))?);
+        p.kind.push(Kind::from_u8(k).ok_or_else(|| PyValueError::new_err(format!("kind: particle {i} has kind {k}; 0 fluid, 1 wall, 2 dummy, 4 solid")))?);
     }
     p.density = density.as_array().to_vec();
     p.viscosity = viscosity.as_array().to_vec();
@@ -276,7 +279,7 @@ impl Simulation {
 
     /// One step; returns its statistics.
     fn step<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let r = py.detach(|| on_dim!(&mut self.inner, s => s.step()));
+        let r = py.detach(|| in_pool(|| on_dim!(&mut self.inner, s => s.step())));
         let st = r.map_err(|e| SimulationError::new_err(e.to_string()))?;
         stats_dict(py, &st)
     }
@@ -288,10 +291,12 @@ impl Simulation {
         let start = std::time::Instant::now();
         let (mut total, mut max) = (0usize, 0usize);
         let r = py.detach(|| {
-            on_dim!(&mut self.inner, s => s.advance(t_end, max_wall_seconds, |st| {
-                total += st.ppe.iterations;
-                max = max.max(st.ppe.iterations);
-            }))
+            in_pool(|| {
+                on_dim!(&mut self.inner, s => s.advance(t_end, max_wall_seconds, |st| {
+                    total += st.ppe.iterations;
+                    max = max.max(st.ppe.iterations);
+                }))
+            })
         });
         let steps = r.map_err(|e| SimulationError::new_err(e.to_string()))?;
         let d = PyDict::new(py);
@@ -324,19 +329,199 @@ impl Simulation {
     fn free_surface<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
         PyArray1::from_vec(py, on_dim!(&self.inner, s => by_id(s, |k| s.particles.free_surface[k])))
     }
+
+    // -- solid frameworks --
+
+    /// Couple a DEM to the solid particles `particles` (ids): dem-mps.
+    /// Grain arrays as for `DemSimulation`, ids = particle ids; params:
+    /// substeps, skin. Bonds the touching cohesive grains and returns how many.
+    #[pyo3(signature = (particles, radius, material, walls, materials, params, bond_tolerance))]
+    #[allow(clippy::too_many_arguments)]
+    fn attach_dem(
+        &mut self,
+        py: Python<'_>,
+        particles: PyReadonlyArray1<u32>,
+        radius: PyReadonlyArray1<f64>,
+        material: PyReadonlyArray1<u16>,
+        walls: &Bound<'_, PyDict>,
+        materials: &Bound<'_, pyo3::types::PyList>,
+        params: &Bound<'_, PyDict>,
+        bond_tolerance: f64,
+    ) -> PyResult<usize> {
+        let ids = particles.as_array().to_vec();
+        on_dim!(&mut self.inner, s => attach_dem(py, s, &ids, &radius, &material, walls, materials, params, bond_tolerance))
+    }
+
+    /// Rigid bodies, each a list of particle ids: the rigid framework.
+    fn attach_rigid(&mut self, bodies: Vec<Vec<u32>>) -> PyResult<()> {
+        on_dim!(&mut self.inner, s => {
+            let index = storage_index(s);
+            let groups = bodies.iter().map(|b| b.iter().map(|&id| index.get(id as usize).copied().ok_or_else(|| PyValueError::new_err(format!("rigid.bodies: no particle {id}")))).collect::<PyResult<Vec<u32>>>()).collect::<PyResult<Vec<_>>>()?;
+            let b = RigidBodies::new(groups, &s.particles).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            s.set_solids(Solids::Rigid(b));
+            Ok(())
+        })
+    }
+
+    /// "none", "dem" or "rigid".
+    #[getter]
+    fn solids(&self) -> &'static str {
+        on_dim!(&self.inner, s => s.solids.name())
+    }
+
+    /// Whether the DEM contact forces act on the solids (dem-mps only).
+    #[getter]
+    fn dem_forces(&self) -> PyResult<bool> {
+        on_dim!(&self.inner, s => Ok(coupling(&s.solids)?.apply_forces))
+    }
+    #[setter]
+    fn set_dem_forces(&mut self, on: bool) -> PyResult<()> {
+        on_dim!(&mut self.inner, s => {
+            coupling_mut(&mut s.solids)?.apply_forces = on;
+            Ok(())
+        })
+    }
+
+    /// The DEM contact network now (see `DemSimulation.contacts`).
+    fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        on_dim!(&self.inner, s => dem::contacts_dict(py, &coupling(&s.solids)?.dem))
+    }
+    /// Bonds broken since the last call (see `DemSimulation.take_broken`).
+    fn take_broken<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        on_dim!(&mut self.inner, s => dem::broken_dict(py, &mut coupling_mut(&mut s.solids)?.dem))
+    }
+    /// The DEM statistics of the last step.
+    #[getter]
+    fn dem_last<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        on_dim!(&self.inner, s => dem::stats_dict(py, &coupling(&s.solids)?.last))
+    }
+    /// Angular velocity of each grain (k, 3), in grain order.
+    fn dem_spin<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        on_dim!(&self.inner, s => Ok(dem::array2(py, coupling(&s.solids)?.dem.grains.spin.iter().copied())))
+    }
+    /// The explicit limits the DEM sub-step exceeds, one message each.
+    fn stability_warnings(&self) -> PyResult<Vec<String>> {
+        on_dim!(&self.inner, s => {
+            let c = coupling(&s.solids)?;
+            Ok(c.dem.stability_warnings(s.dt / c.dem.params.substeps as f64).into_iter().map(|w| w.message).collect())
+        })
+    }
+    /// Each rigid body: centroid, velocity, spin (3), orientation quaternion (w, x, y, z).
+    fn rigid_bodies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        on_dim!(&self.inner, s => {
+            let Solids::Rigid(b) = &s.solids else { return Err(PyValueError::new_err("the run has no rigid bodies")) };
+            b.bodies.iter().map(|body| {
+                let d = PyDict::new(py);
+                d.set_item("centroid", body.centroid.0.to_vec())?;
+                d.set_item("velocity", body.velocity.0.to_vec())?;
+                d.set_item("spin", body.spin.to_vec())?;
+                d.set_item("orientation", body.orientation.0.to_vec())?;
+                Ok(d)
+            }).collect()
+        })
+    }
+}
+
+/// Storage index of each particle id.
+fn storage_index<const D: usize>(s: &Sim<D>) -> Vec<u32> {
+    let mut index = vec![0u32; s.particles.len()];
+    for (k, &id) in s.particles.id.iter().enumerate() {
+        index[id as usize] = k as u32;
+    }
+    index
+}
+
+fn coupling<const D: usize>(s: &Solids<D>) -> PyResult<&DemCoupling<D>> {
+    match s {
+        Solids::Dem(c) => Ok(c),
+        _ => Err(PyValueError::new_err("the run has no DEM (framework dem-mps)")),
+    }
+}
+
+fn coupling_mut<const D: usize>(s: &mut Solids<D>) -> PyResult<&mut DemCoupling<D>> {
+    match s {
+        Solids::Dem(c) => Ok(c),
+        _ => Err(PyValueError::new_err("the run has no DEM (framework dem-mps)")),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn attach_dem<const D: usize>(
+    py: Python<'_>,
+    s: &mut Sim<D>,
+    ids: &[u32],
+    radius: &PyReadonlyArray1<f64>,
+    material: &PyReadonlyArray1<u16>,
+    walls: &Bound<'_, PyDict>,
+    materials: &Bound<'_, pyo3::types::PyList>,
+    params: &Bound<'_, PyDict>,
+    bond_tolerance: f64,
+) -> PyResult<usize> {
+    let index = storage_index(s);
+    let mut at = Vec::with_capacity(ids.len());
+    for &id in ids {
+        at.push(*index.get(id as usize).ok_or_else(|| PyValueError::new_err(format!("dem.particles: no particle {id}")))?);
+    }
+    let p = &s.particles;
+    let n = at.len();
+    let pos = numpy::PyArray2::from_vec2(py, &at.iter().map(|&k| p.pos[k as usize].0.to_vec()).collect::<Vec<_>>()).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let vel = numpy::PyArray2::from_vec2(py, &at.iter().map(|&k| p.vel[k as usize].0.to_vec()).collect::<Vec<_>>()).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let l0d = s.params.l0.powi(D as i32);
+    let mass = PyArray1::from_vec(py, at.iter().map(|&k| p.density[k as usize] * l0d).collect());
+    let gid = PyArray1::from_vec(py, ids.to_vec());
+    let full = PyDict::new(py);
+    for (k, v) in params.iter() {
+        full.set_item(k, v)?;
+    }
+    full.set_item("gravity", vec![0.0; D])?;
+    full.set_item("domain_min", s.params.domain_min.0.to_vec())?;
+    full.set_item("domain_max", s.params.domain_max.0.to_vec())?;
+    let mut d = dem::build::<D>(&pos.readonly(), &vel.readonly(), radius, &mass.readonly(), material, &gid.readonly(), walls, &pyo3::types::PyList::empty(py), materials, &full)?;
+    let bonds = d.bond_touching(bond_tolerance);
+    debug_assert_eq!(d.grains.len(), n);
+    let c = DemCoupling::new(d, at, &s.particles).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    s.set_solids(Solids::Dem(Box::new(c)));
+    Ok(bonds)
 }
 
 /// Size the global thread pool (once, before the first simulation).
+/// The worker pool every core call runs in. A parallel loop started from a
+/// thread outside the pool (Python's) must hand its work over and wait for
+/// it, a wake-up of tens of microseconds per loop and about 30 loops per MPS
+/// step; run inside the pool (`in_pool`), the calling worker does the work
+/// itself and only splits it with the others.
+static POOL: std::sync::OnceLock<rayon::ThreadPool> = std::sync::OnceLock::new();
+
+fn pool_with(n: Option<usize>) -> PyResult<&'static rayon::ThreadPool> {
+    let mut made = None;
+    let p = POOL.get_or_init(|| {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = n {
+            b = b.num_threads(n);
+        }
+        made = n;
+        b.build().expect("thread pool")
+    });
+    match n {
+        Some(n) if made.is_none() && p.current_num_threads() != n => Err(PyValueError::new_err(format!(
+            "threads: the thread pool already runs {} threads; set it once, before the first simulation",
+            p.current_num_threads()
+        ))),
+        _ => Ok(p),
+    }
+}
+
+/// Run `f` on a worker of the pool (see [`POOL`]).
+pub(crate) fn in_pool<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    pool_with(None).expect("thread pool").install(f)
+}
+
 #[pyfunction]
 fn set_threads(n: usize) -> PyResult<()> {
-    match rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
-        Ok(()) => Ok(()),
-        Err(_) if rayon::current_num_threads() == n => Ok(()),
-        Err(_) => Err(PyValueError::new_err(format!(
-            "threads: the thread pool already runs {} threads; set it once, before the first simulation",
-            rayon::current_num_threads()
-        ))),
+    if n == 0 {
+        return Err(PyValueError::new_err("threads: must be >= 1"));
     }
+    pool_with(Some(n)).map(|_| ())
 }
 
 /// The preset values of a scheme, so that the Python declarations can be
@@ -361,6 +546,7 @@ fn scheme_defaults<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDi
     d.set_item("gradient", s.gradient.name())?;
     d.set_item("laplacian", s.laplacian.name())?;
     d.set_item("surface", s.surface.name())?;
+    d.set_item("pair_density", s.pair_density.name())?;
     Ok(d)
 }
 
@@ -372,7 +558,7 @@ fn param_keys() -> Vec<&'static str> {
 
 #[pyfunction]
 fn threads() -> usize {
-    rayon::current_num_threads()
+    in_pool(rayon::current_num_threads)
 }
 
 #[pyfunction]

@@ -8,7 +8,22 @@
 //!
 //! 1. every candidate pair: geometry, springs advanced by the last drift
 //!    (eq. 23), forces (eqs 22, 24);
-//! 2. every grain: v += (F/m + g + a_ext) δt, ω += (T/I) δt, x += v δt.
+//! 2. every grain: v += (F/m + g) δt, ω += (T/I) δt, x += v δt ([`Dem::step`]).
+//!
+//! In the coupled DEM-MPS step the MPS step has already moved each solid
+//! particle from x^n to x_MPS^{n+1} with velocity u_MPS^{n+1} (fluid forces,
+//! gravity). [`Dem::step_carried`] then sub-cycles the contacts on top of
+//! that motion instead of advecting the grain a second time: in sub-step k
+//! of N the grain sits at the MPS path x^n + (k/N)(x_MPS^{n+1} − x^n) plus
+//! the displacement δx its contact forces have caused so far, and moves with
+//! the drift velocity of that path plus their velocity δv:
+//!
+//!   δv += (F/m) δt,  δx += δv δt,
+//!   x^{n+1} = x_MPS^{n+1} + δx,  u^{n+1} = u_MPS^{n+1} + δv,
+//!
+//! so the contact force enters the solid's momentum equation as
+//! f_col = F/V per unit volume, and with no contact force the grain ends
+//! exactly (bit for bit) where the MPS step put it.
 //!
 //! The candidate list is built once per outer step with a skin; if any
 //! grain moves more than half the skin since then, the list is rebuilt at
@@ -100,8 +115,8 @@ pub struct Dem<const D: usize> {
     pub params: DemParams<D>,
     /// Contact histories between outer steps, sorted by pair key.
     pub contacts: Vec<ContactState<D>>,
-    /// Acceleration added to each grain in every sub-step (e.g. the fluid's).
-    pub external_acceleration: Vec<Vector<D>>,
+    /// Positions at the start of a carried step (`step_carried`).
+    start: Vec<Vector<D>>,
     pub time: f64,
     pub step_count: u64,
     /// Bonds broken since the caller last drained this log.
@@ -159,8 +174,7 @@ impl<const D: usize> Dem<D> {
             return input_err("grains.id", format!("id {} is used twice", w[0]));
         }
         let laws = LawTable::new(&materials);
-        let external_acceleration = vec![Vector::zero(); n];
-        let mut dem = Dem { grains, walls, planes, materials, params, contacts: vec![], external_acceleration, time: 0.0, step_count: 0, broken: vec![], laws, pairs: PairList::default() };
+        let mut dem = Dem { grains, walls, planes, materials, params, contacts: vec![], start: vec![], time: 0.0, step_count: 0, broken: vec![], laws, pairs: PairList::default() };
         dem.rebuild();
         Ok(dem)
     }
@@ -189,21 +203,49 @@ impl<const D: usize> Dem<D> {
         made
     }
 
-    /// One outer step of length `dt` (`substeps` sub-steps).
+    /// One outer step of length `dt` (`substeps` sub-steps) of free grains
+    /// under gravity and their contacts.
     pub fn step(&mut self, dt: f64) -> Result<DemStats> {
-        let sub = dt / self.params.substeps as f64;
+        self.sub_cycle(dt, None)
+    }
+
+    /// One outer step of length `dt` of grains carried by the MPS step (see
+    /// the module docs): `end` and `end_velocity` are x_MPS^{n+1} and
+    /// u_MPS^{n+1} of each grain; the grains start where they are now.
+    /// Gravity is the MPS step's and is not applied again. With
+    /// `apply_forces` false the contacts evolve (and bonds break) as usual
+    /// but their forces do not move the grains: the DEM term switched off.
+    pub fn step_carried(&mut self, dt: f64, end: &[Vector<D>], end_velocity: &[Vector<D>], apply_forces: bool) -> Result<DemStats> {
+        let n = self.grains.len();
+        check_lengths("carried.", n, &[("end", end.len()), ("end_velocity", end_velocity.len())])?;
+        self.start.clear();
+        self.start.extend_from_slice(&self.grains.pos);
+        // The drift velocity of the MPS path (δv = 0 at the start).
+        for i in 0..n {
+            self.grains.vel[i] = (end[i] - self.start[i]) * (1.0 / dt);
+        }
+        self.sub_cycle(dt, Some((end, end_velocity, apply_forces)))
+    }
+
+    fn sub_cycle(&mut self, dt: f64, carried: Option<(&[Vector<D>], &[Vector<D>], bool)>) -> Result<DemStats> {
+        let n_sub = self.params.substeps;
+        let sub = dt / n_sub as f64;
         let mut stats = DemStats::default();
         let half_skin2 = (0.5 * self.params.skin).powi(2);
+        let t0 = self.time;
         // The list at the current positions (the caller may have moved the
         // grains since the last step, as the MPS step does).
         self.rebuild();
-        for _ in 0..self.params.substeps {
+        for k in 1..=n_sub {
             if self.evaluate_pairs(sub) {
                 self.log_breaks(&mut stats);
             }
             stats.contact_updates += self.pairs.slots.len() as u64;
-            let moved_too_far = self.integrate(sub, half_skin2);
-            self.time += sub;
+            let moved_too_far = match carried {
+                None => self.integrate(sub, half_skin2),
+                Some((end, end_vel, apply)) => self.integrate_carried(sub, half_skin2, (k, n_sub), (end, end_vel), dt, apply),
+            };
+            self.time = if k == n_sub { t0 + dt } else { self.time + sub };
             if moved_too_far {
                 self.pairs.flush(&mut self.contacts);
                 self.rebuild();
@@ -264,34 +306,51 @@ impl<const D: usize> Dem<D> {
     /// Kick and drift every grain; true if one has moved more than half
     /// the skin (squared: `half_skin2`) since the candidate list was built.
     fn integrate(&mut self, dt: f64, half_skin2: f64) -> bool {
-        let g = &mut self.grains;
-        let (pairs, ext, gravity) = (&self.pairs, &self.external_acceleration, self.params.gravity);
-        let (mass, inertia) = (&g.mass, &g.inertia);
+        let (pairs, gravity) = (&self.pairs, self.params.gravity);
+        let (mass, inertia) = (&self.grains.mass, &self.grains.inertia);
         // Velocities and spins first (forces at x^k), then positions.
-        let kick_drift = |i: usize, v: &mut Vector<D>, w: &mut Spin, x: &mut Vector<D>| {
+        for_each_grain(&mut self.grains.vel, &mut self.grains.spin, &mut self.grains.pos, |i, v, w, x| {
             let (f, t) = pairs.gather(i);
             if mass[i].is_finite() {
-                *v += (f * (1.0 / mass[i]) + gravity + ext[i]) * dt;
+                *v += (f * (1.0 / mass[i]) + gravity) * dt;
             }
             if inertia[i].is_finite() {
                 spin_add(w, &t, dt / inertia[i]);
             }
             *x += *v * dt;
             (*x - pairs.built_at[i]).norm_squared() > half_skin2
-        };
-        let (vel, spin, pos) = (&mut g.vel, &mut g.spin, &mut g.pos);
-        if pos.len() < crate::parallel::SEQUENTIAL_BELOW {
-            (0..pos.len()).fold(false, |any, i| kick_drift(i, &mut vel[i], &mut spin[i], &mut pos[i]) | any)
-        } else {
-            use rayon::prelude::*;
-            vel.par_iter_mut()
-                .zip(spin.par_iter_mut())
-                .zip(pos.par_iter_mut())
-                .enumerate()
-                .with_min_len(256)
-                .map(|(i, ((v, w), x))| kick_drift(i, v, w, x))
-                .reduce(|| false, |a, b| a | b)
-        }
+        })
+    }
+
+    /// Sub-step `k` of `n` of a carried step (module docs). δv and δx are
+    /// not stored: they are v − (drift velocity) and x − (MPS path), exact
+    /// zeros as long as no contact force has acted.
+    fn integrate_carried(&mut self, dt: f64, half_skin2: f64, (k, n): (usize, usize), (end, end_vel): (&[Vector<D>], &[Vector<D>]), outer_dt: f64, apply: bool) -> bool {
+        let (pairs, start) = (&self.pairs, &self.start);
+        let (mass, inertia) = (&self.grains.mass, &self.grains.inertia);
+        let (before, after) = ((k - 1) as f64 / n as f64, k as f64 / n as f64);
+        for_each_grain(&mut self.grains.vel, &mut self.grains.spin, &mut self.grains.pos, |i, v, w, x| {
+            let (f, t) = if apply { pairs.gather(i) } else { (Vector::zero(), [0.0; 3]) };
+            let path = end[i] - start[i];
+            let drift = path * (1.0 / outer_dt);
+            let mut dv = *v - drift;
+            let mut dx = *x - (start[i] + path * before);
+            if mass[i].is_finite() {
+                dv += f * (dt / mass[i]);
+            }
+            if inertia[i].is_finite() {
+                spin_add(w, &t, dt / inertia[i]);
+            }
+            dx += dv * dt;
+            if k == n {
+                *x = end[i] + dx;
+                *v = end_vel[i] + dv;
+            } else {
+                *x = start[i] + path * after + dx;
+                *v = drift + dv;
+            }
+            (*x - pairs.built_at[i]).norm_squared() > half_skin2
+        })
     }
 
     fn check_state(&self) -> Result<()> {
@@ -431,6 +490,23 @@ pub struct ContactRecord<const D: usize> {
     pub tangential_force: f64,
     pub bonded: bool,
     pub with_wall: bool,
+}
+
+/// `f(i, v, ω, x)` for every grain, in parallel when there are many; true
+/// if any call returned true.
+fn for_each_grain<const D: usize>(vel: &mut [Vector<D>], spin: &mut [Spin], pos: &mut [Vector<D>], f: impl Fn(usize, &mut Vector<D>, &mut Spin, &mut Vector<D>) -> bool + Sync + Send) -> bool {
+    if pos.len() < crate::parallel::SEQUENTIAL_BELOW {
+        (0..pos.len()).fold(false, |any, i| f(i, &mut vel[i], &mut spin[i], &mut pos[i]) | any)
+    } else {
+        use rayon::prelude::*;
+        vel.par_iter_mut()
+            .zip(spin.par_iter_mut())
+            .zip(pos.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .map(|(i, ((v, w), x))| f(i, v, w, x))
+            .reduce(|| false, |a, b| a | b)
+    }
 }
 
 fn grain_pair_geometry<const D: usize>(g: &Grains<D>, i: usize, j: usize) -> ContactGeometry<D> {

@@ -6,7 +6,7 @@
 
 use super::kernel::weight;
 use crate::neighbour::NeighbourList;
-use crate::particles::Kind;
+use crate::particles::{Kind, NO_BODY};
 use crate::scheme::Gradient;
 use crate::vector::Vector;
 use rayon::prelude::*;
@@ -59,11 +59,16 @@ pub fn for_each_pressure_neighbour<const D: usize>(
 /// with per-particle viscosity as in the two-fluid eqs 14–16):
 /// a_i = (2d/(λ n0)) Σ_j (μ_ij/ρ_i)(u_j − u_i) w_ij, μ = ρν and μ_ij the
 /// harmonic mean. Walls take part with u = 0 (no slip); dummies do not.
+/// Two particles of one rigid body (`body`, empty when there are none) do
+/// not interact: the discrete Laplacian of a rigid rotation is not zero near
+/// the body's edge, and the pair forces are not central, so they would brake
+/// the body's spin; its rigidity replaces them.
 #[allow(clippy::too_many_arguments)]
 pub fn viscous_acceleration<const D: usize>(
     pos: &[Vector<D>],
     vel: &[Vector<D>],
     kind: &[Kind],
+    body: &[u32],
     density: &[f64],
     viscosity: &[f64],
     nl: &NeighbourList<D>,
@@ -77,7 +82,11 @@ pub fn viscous_acceleration<const D: usize>(
             return;
         }
         let mu_i = density[i] * viscosity[i];
+        let own = body.get(i).copied().unwrap_or(NO_BODY);
         for_each_pressure_neighbour(i, pos, kind, nl, re, |j, _, _, w| {
+            if own != NO_BODY && body[j] == own {
+                return;
+            }
             let mu_ij = harmonic_mean(mu_i, density[j] * viscosity[j]);
             *a += (vel[j] - vel[i]) * (mu_ij * w);
         });
@@ -392,7 +401,7 @@ mod tests {
         // Viscous term with u = (|r|², 0, …) and ν = 1, ρ = 1: a = ∇²u.
         let vel: Vec<Vector<D>> = pos.iter().map(|p| { let mut v = Vector::zero(); v[0] = p.norm_squared(); v }).collect();
         let mut a = vec![Vector::zero(); n];
-        viscous_acceleration(&pos, &vel, &vec![Kind::Fluid; n], &vec![1.0; n], &vec![1.0; n], &nl, re, 2.0 * D as f64 / (r.lambda * r.n0), &mut a);
+        viscous_acceleration(&pos, &vel, &vec![Kind::Fluid; n], &[], &vec![1.0; n], &vec![1.0; n], &nl, re, 2.0 * D as f64 / (r.lambda * r.n0), &mut a);
         assert!((a[0][0] - 2.0 * D as f64).abs() < 1e-9, "{}", a[0][0]);
     }
 

@@ -19,7 +19,7 @@ use crate::linalg::CsrMatrix;
 use crate::neighbour::NeighbourList;
 use crate::parallel::{prefix_sum, DisjointSlice};
 use crate::particles::Kind;
-use crate::scheme::Laplacian;
+use crate::scheme::{Laplacian, PairDensity};
 use crate::vector::Vector;
 use rayon::prelude::*;
 
@@ -37,12 +37,6 @@ pub struct PressureSystem {
     /// Solution (pressure of the unknowns), warm-started from the last step.
     pub x: Vec<f64>,
     counts: Vec<usize>,
-}
-
-/// Symmetric pair density ρ_ij used in the PPE (arithmetic mean).
-#[inline]
-pub fn pair_density(rho_i: f64, rho_j: f64) -> f64 {
-    0.5 * (rho_i + rho_j)
 }
 
 /// The pair weight of the discrete Laplacian, ⟨∇²φ⟩_i = Σ_j c(r_ij)(φ_j − φ_i).
@@ -79,6 +73,7 @@ pub struct PpeInput<'a, const D: usize> {
     pub free_surface: &'a [bool],
     pub nl: &'a NeighbourList<D>,
     pub laplacian: LaplacianWeights,
+    pub pair_density: PairDensity,
     /// α/Δt² (artificial compressibility; 0 for incompressible).
     pub compressibility_diag: f64,
 }
@@ -140,7 +135,7 @@ impl PressureSystem {
                 if w == 0.0 {
                     continue;
                 }
-                let a = w / pair_density(inp.density[i], inp.density[j]);
+                let a = w / inp.pair_density.of(inp.density[i], inp.density[j]);
                 diag += a;
                 if row_of[j] != NONE {
                     if diag_slot == usize::MAX && row_of[j] as usize > r {

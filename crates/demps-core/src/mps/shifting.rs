@@ -4,7 +4,8 @@
 //! neighbourhood. It keeps the particle distribution regular where the
 //! pressure solve alone lets it cluster. Next to the free surface only the
 //! tangential part is kept, so that shifting does not push particles out
-//! of the fluid.
+//! of the fluid. Solid-phase particles are never shifted: shifting across
+//! a phase interface would mix the phases, and a solid keeps its own shape.
 
 use super::kernel::weight;
 use super::operators::concentration_gradient;
@@ -31,7 +32,7 @@ pub fn shift_displacements<const D: usize>(
 ) {
     out.par_iter_mut().enumerate().for_each(|(i, dr)| {
         *dr = Vector::zero();
-        if !kind[i].moves() || a == 0.0 {
+        if kind[i] != Kind::Fluid || a == 0.0 {
             return;
         }
         let g = concentration_gradient(i, pos, nl, re, grad_coeff);

@@ -55,6 +55,28 @@ pub enum SurfaceTest {
     Asymmetry,
 }
 
+/// Symmetric pair density ρ_ij of the PPE (two-fluid, paper eqs 14-16): the
+/// matrix entry of a pair is c_ij/ρ_ij, so ρ_ij must not depend on which of
+/// the two particles writes it for the matrix to stay symmetric.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PairDensity {
+    /// (ρ_i + ρ_j)/2.
+    Arithmetic,
+    /// 2 ρ_i ρ_j/(ρ_i + ρ_j): weights the lighter phase, as a series
+    /// resistance does; sharper pressure coupling at large density ratios.
+    Harmonic,
+}
+
+impl PairDensity {
+    #[inline]
+    pub fn of(self, rho_i: f64, rho_j: f64) -> f64 {
+        match self {
+            PairDensity::Arithmetic => 0.5 * (rho_i + rho_j),
+            PairDensity::Harmonic => 2.0 * rho_i * rho_j / (rho_i + rho_j),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scheme {
     /// Preset it started from (a static name: cloning a scheme never allocates).
@@ -93,6 +115,7 @@ pub struct Scheme {
     pub gradient: Gradient,
     pub laplacian: Laplacian,
     pub surface: SurfaceTest,
+    pub pair_density: PairDensity,
 }
 
 impl Scheme {
@@ -120,6 +143,7 @@ impl Scheme {
             gradient: Gradient::MinimumPressure,
             laplacian: Laplacian::Standard,
             surface: SurfaceTest::NumberDensity,
+            pair_density: PairDensity::Arithmetic,
         }
     }
 
@@ -217,3 +241,4 @@ named!(SourceTerm { NumberDensity => "number_density", Mixed => "mixed" });
 named!(Gradient { MinimumPressure => "minimum_pressure", Cmps => "cmps" });
 named!(Laplacian { Standard => "standard", HigherOrder => "higher_order" });
 named!(SurfaceTest { NumberDensity => "number_density", Asymmetry => "asymmetry" });
+named!(PairDensity { Arithmetic => "arithmetic", Harmonic => "harmonic" });

@@ -1,0 +1,66 @@
+//! The DEM-MPS coupling of Gotoh et al. (2003), section 2(5).
+//!
+//! Every solid particle carries a virtual DEM disk (sphere) of its own
+//! diameter and mass m = ρ_s V. The MPS step moves it like any particle of
+//! the heavy phase (pressure, viscosity, gravity); the DEM then sub-cycles
+//! its contacts over the same step on top of that motion
+//! ([`Dem::step_carried`]): the solid is advected once, and the contact
+//! force enters its momentum equation as f_col = F/V per unit volume. With
+//! no contact force acting, the result is the two-fluid step bit for bit.
+
+use crate::dem::{Dem, DemStats};
+use crate::error::{input_err, Result};
+use crate::particles::{Kind, Particles};
+use crate::vector::Vector;
+
+pub struct DemCoupling<const D: usize> {
+    pub dem: Dem<D>,
+    /// Particle index of each grain.
+    pub particle: Vec<u32>,
+    /// The DEM step of the last MPS step.
+    pub last: DemStats,
+    /// Contact forces act on the solids (false: the DEM term switched off,
+    /// which makes the step the two-fluid one; the check of the coupling).
+    pub apply_forces: bool,
+    end: Vec<Vector<D>>,
+    end_velocity: Vec<Vector<D>>,
+}
+
+impl<const D: usize> DemCoupling<D> {
+    /// Grain g is particle `particle[g]`, which must be a solid particle at
+    /// the grain's position.
+    pub fn new(dem: Dem<D>, particle: Vec<u32>, p: &Particles<D>) -> Result<Self> {
+        if particle.len() != dem.grains.len() {
+            return input_err("dem.particles", format!("{} grain-particle links for {} grains", particle.len(), dem.grains.len()));
+        }
+        for (g, &i) in particle.iter().enumerate() {
+            let i = i as usize;
+            if i >= p.len() || p.kind[i] != Kind::Solid {
+                return input_err("dem.particles", format!("grain {g}: particle {i} is not a solid particle"));
+            }
+            if (dem.grains.pos[g] - p.pos[i]).norm() > 1e-12 * (1.0 + p.pos[i].norm()) {
+                return input_err("dem.particles", format!("grain {g} is not at particle {i}"));
+            }
+        }
+        Ok(DemCoupling { dem, particle, last: DemStats::default(), apply_forces: true, end: vec![], end_velocity: vec![] })
+    }
+
+    pub fn after_step(&mut self, p: &mut Particles<D>, start: &[Vector<D>], dt: f64) -> Result<()> {
+        let g = &mut self.dem.grains;
+        self.end.clear();
+        self.end_velocity.clear();
+        for (k, &i) in self.particle.iter().enumerate() {
+            let i = i as usize;
+            g.pos[k] = start[i];
+            self.end.push(p.pos[i]);
+            self.end_velocity.push(p.vel[i]);
+        }
+        self.last = self.dem.step_carried(dt, &self.end, &self.end_velocity, self.apply_forces)?;
+        let g = &self.dem.grains;
+        for (k, &i) in self.particle.iter().enumerate() {
+            p.pos[i as usize] = g.pos[k];
+            p.vel[i as usize] = g.vel[k];
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,53 @@
+//! Solid frameworks (DESIGN §2): what acts on the solid-phase particles
+//! (`Kind::Solid`) once the MPS step has moved them as a fluid of their own
+//! density and viscosity. Each framework is the MPS step composed with one
+//! of these:
+//!
+//! | framework | after the MPS step | module |
+//! |---|---|---|
+//! | `two-fluid` | nothing: phases interact through pressure and viscosity only (paper eqs 1–7, 14–16) | — |
+//! | `dem-mps` | DEM contacts sub-cycled over the step on top of the MPS motion (eqs 21–24) | [`dem_mps`] |
+//! | `rigid` | each body's particles projected onto a rigid motion (Koshizuka, Nobe & Oka 1998) | [`rigid`] |
+
+pub mod dem_mps;
+pub mod rigid;
+
+pub use dem_mps::DemCoupling;
+pub use rigid::{RigidBodies, RigidBody};
+
+use crate::error::Result;
+use crate::particles::Particles;
+use crate::vector::Vector;
+
+/// The solid model of a run.
+#[derive(Default)]
+pub enum Solids<const D: usize> {
+    /// `fluid` and `two-fluid`.
+    #[default]
+    None,
+    Dem(Box<DemCoupling<D>>),
+    Rigid(RigidBodies<D>),
+}
+
+impl<const D: usize> Solids<D> {
+    /// Act on the solid particles at the end of an MPS step of length `dt`
+    /// that started from `start` (the positions r^n of every particle).
+    pub fn after_step(&mut self, p: &mut Particles<D>, start: &[Vector<D>], dt: f64) -> Result<()> {
+        match self {
+            Solids::None => Ok(()),
+            Solids::Dem(c) => c.after_step(p, start, dt),
+            Solids::Rigid(b) => {
+                b.after_step(p, dt);
+                Ok(())
+            }
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Solids::None => "none",
+            Solids::Dem(_) => "dem",
+            Solids::Rigid(_) => "rigid",
+        }
+    }
+}

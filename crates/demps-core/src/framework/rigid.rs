@@ -1,0 +1,282 @@
+//! Passively moving rigid bodies in the MPS step (Koshizuka, Nobe & Oka
+//! 1998; DESIGN §3.4).
+//!
+//! The body's particles take part in the MPS step as fluid of the body's
+//! density. Then, per body, with m_k = ρ_k V and q_k the particle's offset
+//! from the centroid at the start of the step:
+//!
+//!   T = Σ m_k u_k / Σ m_k,   L = Σ m_k q_k × (u_k − T),   ω = I⁻¹ L,
+//!
+//! the centroid moves by T Δt and the orientation turns by ω Δt; the
+//! particles are re-placed from the stored reference shape,
+//! r_k = c + R q_k^ref, and get u_k = T + ω × q_k. Re-placing from the
+//! reference keeps the shape to round-off however long the run, and ω is
+//! recomputed from L with the inertia of the new orientation, so a torque-
+//! free body keeps its angular momentum exactly (in 3D I changes as the
+//! body turns).
+
+use crate::dem::kinematics::{moment, spin_cross, Spin};
+use crate::error::{input_err, Result};
+use crate::particles::{Kind, Particles};
+use crate::vector::Vector;
+
+/// A unit quaternion (w, x, y, z): the body's orientation. In 2D it stays
+/// a rotation about z.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Orientation(pub [f64; 4]);
+
+impl Orientation {
+    pub const IDENTITY: Orientation = Orientation([1.0, 0.0, 0.0, 0.0]);
+
+    /// Turned by the rotation vector ω Δt (applied after the current one).
+    pub fn turned(self, w: &Spin, dt: f64) -> Orientation {
+        let a = [w[0] * dt, w[1] * dt, w[2] * dt];
+        let angle = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        if angle == 0.0 {
+            return self;
+        }
+        let (s, c) = (0.5 * angle).sin_cos();
+        let r = [c, s * a[0] / angle, s * a[1] / angle, s * a[2] / angle];
+        let q = self.0;
+        let p = [
+            r[0] * q[0] - r[1] * q[1] - r[2] * q[2] - r[3] * q[3],
+            r[0] * q[1] + r[1] * q[0] + r[2] * q[3] - r[3] * q[2],
+            r[0] * q[2] - r[1] * q[3] + r[2] * q[0] + r[3] * q[1],
+            r[0] * q[3] + r[1] * q[2] - r[2] * q[1] + r[3] * q[0],
+        ];
+        let n = p.iter().map(|x| x * x).sum::<f64>().sqrt();
+        Orientation(p.map(|x| x / n))
+    }
+
+    /// R v for an in-space vector.
+    pub fn rotate<const D: usize>(&self, v: &Vector<D>) -> Vector<D> {
+        let [w, x, y, z] = self.0;
+        let u = [v[0], v[1], if D == 3 { v[2] } else { 0.0 }];
+        // v' = v + 2 w (q × v) + 2 q × (q × v), q = (x, y, z).
+        let t = [2.0 * (y * u[2] - z * u[1]), 2.0 * (z * u[0] - x * u[2]), 2.0 * (x * u[1] - y * u[0])];
+        let out = [
+            u[0] + w * t[0] + (y * t[2] - z * t[1]),
+            u[1] + w * t[1] + (z * t[0] - x * t[2]),
+            u[2] + w * t[2] + (x * t[1] - y * t[0]),
+        ];
+        Vector(std::array::from_fn(|k| out[k]))
+    }
+}
+
+/// One body: its particles, their reference shape and its rigid state.
+#[derive(Clone, Debug)]
+pub struct RigidBody<const D: usize> {
+    /// Particle indices of the body.
+    pub particles: Vec<u32>,
+    /// Offsets from the centroid at orientation identity.
+    pub reference: Vec<Vector<D>>,
+    /// Particle weights m_k / V (their densities).
+    pub weight: Vec<f64>,
+    pub centroid: Vector<D>,
+    pub orientation: Orientation,
+    /// Translational velocity T and angular velocity ω after the last step.
+    pub velocity: Vector<D>,
+    pub spin: Spin,
+}
+
+impl<const D: usize> RigidBody<D> {
+    /// The body made of `particles` as they are now (their velocities give
+    /// its initial T and ω in the least-squares sense of the step).
+    pub fn new(particles: Vec<u32>, p: &Particles<D>) -> Result<Self> {
+        if particles.is_empty() {
+            return input_err("rigid.bodies", "a body without particles");
+        }
+        for &i in &particles {
+            if i as usize >= p.len() || p.kind[i as usize] != Kind::Solid {
+                return input_err("rigid.bodies", format!("particle {i} is not a solid particle"));
+            }
+        }
+        let weight: Vec<f64> = particles.iter().map(|&i| p.density[i as usize]).collect();
+        let total: f64 = weight.iter().sum();
+        let mut c = Vector::zero();
+        for (&i, &m) in particles.iter().zip(&weight) {
+            c += p.pos[i as usize] * m;
+        }
+        let centroid = c * (1.0 / total);
+        let reference: Vec<Vector<D>> = particles.iter().map(|&i| p.pos[i as usize] - centroid).collect();
+        let mut body = RigidBody { particles, reference, weight, centroid, orientation: Orientation::IDENTITY, velocity: Vector::zero(), spin: [0.0; 3] };
+        if body.particles.len() > 1 && !inverse_inertia_exists::<D>(&body.offsets(), &body.weight) {
+            return input_err("rigid.bodies", "the body's particles are collinear: its inertia cannot be inverted");
+        }
+        let u: Vec<Vector<D>> = body.particles.iter().map(|&i| p.vel[i as usize]).collect();
+        (body.velocity, body.spin) = body.rigid_motion(&u);
+        Ok(body)
+    }
+
+    /// Offsets R q_k^ref at the current orientation.
+    pub fn offsets(&self) -> Vec<Vector<D>> {
+        self.reference.iter().map(|q| self.orientation.rotate(q)).collect()
+    }
+
+    pub fn mass_per_volume(&self) -> f64 {
+        self.weight.iter().sum()
+    }
+
+    /// T and ω of particle velocities `u` about the current offsets.
+    fn rigid_motion(&self, u: &[Vector<D>]) -> (Vector<D>, Spin) {
+        let q = self.offsets();
+        let total = self.mass_per_volume();
+        let mut t = Vector::zero();
+        for (uk, &m) in u.iter().zip(&self.weight) {
+            t += *uk * m;
+        }
+        let t = t * (1.0 / total);
+        let l = angular_momentum(&q, &self.weight, u, &t);
+        (t, angular_velocity(&q, &self.weight, &l))
+    }
+
+    /// Angular momentum (per unit volume of particle) about the centroid.
+    pub fn angular_momentum(&self) -> Spin {
+        let q = self.offsets();
+        let u: Vec<Vector<D>> = q.iter().map(|qk| self.velocity + spin_cross(&self.spin, qk)).collect();
+        angular_momentum(&q, &self.weight, &u, &self.velocity)
+    }
+
+    fn after_step(&mut self, p: &mut Particles<D>, dt: f64) {
+        let q = self.offsets();
+        let u: Vec<Vector<D>> = self.particles.iter().map(|&i| p.vel[i as usize]).collect();
+        let total = self.mass_per_volume();
+        let mut t = Vector::zero();
+        for (uk, &m) in u.iter().zip(&self.weight) {
+            t += *uk * m;
+        }
+        let t = t * (1.0 / total);
+        let l = angular_momentum(&q, &self.weight, &u, &t);
+        let w = angular_velocity(&q, &self.weight, &l);
+        self.centroid += t * dt;
+        self.orientation = self.orientation.turned(&w, dt);
+        let q = self.offsets();
+        // ω from L with the inertia of the new orientation (module docs).
+        let w = angular_velocity(&q, &self.weight, &l);
+        for (k, &i) in self.particles.iter().enumerate() {
+            p.pos[i as usize] = self.centroid + q[k];
+            p.vel[i as usize] = t + spin_cross(&w, &q[k]);
+        }
+        self.velocity = t;
+        self.spin = w;
+    }
+}
+
+fn angular_momentum<const D: usize>(q: &[Vector<D>], m: &[f64], u: &[Vector<D>], t: &Vector<D>) -> Spin {
+    let mut l = [0.0; 3];
+    for k in 0..q.len() {
+        let mk = moment(&q[k], &((u[k] - *t) * m[k]));
+        for a in 0..3 {
+            l[a] += mk[a];
+        }
+    }
+    l
+}
+
+/// I = Σ m (|q|² 1 − q qᵀ) as a 3×3 matrix (2D: only I_zz matters).
+fn inertia<const D: usize>(q: &[Vector<D>], m: &[f64]) -> [[f64; 3]; 3] {
+    let mut i3 = [[0.0; 3]; 3];
+    for (qk, &mk) in q.iter().zip(m) {
+        let v = [qk[0], qk[1], if D == 3 { qk[2] } else { 0.0 }];
+        let r2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+        for a in 0..3 {
+            for b in 0..3 {
+                i3[a][b] += mk * (if a == b { r2 } else { 0.0 } - v[a] * v[b]);
+            }
+        }
+    }
+    i3
+}
+
+fn inverse_inertia_exists<const D: usize>(q: &[Vector<D>], m: &[f64]) -> bool {
+    let i = inertia(q, m);
+    let scale = i[0][0] + i[1][1] + i[2][2];
+    if D == 2 {
+        i[2][2] > 1e-12 * scale
+    } else {
+        det3(&i).abs() > 1e-12 * scale.powi(3)
+    }
+}
+
+/// ω = I⁻¹ L (a single particle, whose inertia is zero, does not rotate).
+fn angular_velocity<const D: usize>(q: &[Vector<D>], m: &[f64], l: &Spin) -> Spin {
+    let i = inertia(q, m);
+    if D == 2 {
+        return if i[2][2] > 0.0 { [0.0, 0.0, l[2] / i[2][2]] } else { [0.0; 3] };
+    }
+    let det = det3(&i);
+    if det == 0.0 {
+        return [0.0; 3];
+    }
+    // Cramer's rule: column k of I replaced by L.
+    std::array::from_fn(|k| {
+        let mut a = i;
+        for r in 0..3 {
+            a[r][k] = l[r];
+        }
+        det3(&a) / det
+    })
+}
+
+fn det3(a: &[[f64; 3]; 3]) -> f64 {
+    a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+}
+
+/// Every rigid body of a run.
+#[derive(Clone, Debug, Default)]
+pub struct RigidBodies<const D: usize> {
+    pub bodies: Vec<RigidBody<D>>,
+}
+
+impl<const D: usize> RigidBodies<D> {
+    /// Bodies from groups of particle indices; a particle may belong to one body only.
+    pub fn new(groups: Vec<Vec<u32>>, p: &Particles<D>) -> Result<Self> {
+        let mut owner = vec![usize::MAX; p.len()];
+        for (b, g) in groups.iter().enumerate() {
+            for &i in g {
+                if (i as usize) < owner.len() {
+                    if owner[i as usize] != usize::MAX {
+                        return input_err("rigid.bodies", format!("particle {i} is in bodies {} and {b}", owner[i as usize]));
+                    }
+                    owner[i as usize] = b;
+                }
+            }
+        }
+        let bodies = groups.into_iter().map(|g| RigidBody::new(g, p)).collect::<Result<Vec<_>>>()?;
+        Ok(RigidBodies { bodies })
+    }
+
+    pub fn after_step(&mut self, p: &mut Particles<D>, dt: f64) {
+        for b in &mut self.bodies {
+            b.after_step(p, dt);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_quarter_turn_about_z_maps_x_to_y_in_2d_and_3d() {
+        let o = Orientation::IDENTITY.turned(&[0.0, 0.0, std::f64::consts::FRAC_PI_2], 1.0);
+        let v2 = o.rotate(&Vector([1.0, 0.0]));
+        let v3 = o.rotate(&Vector([1.0, 0.0, 0.0]));
+        assert!((v2[0]).abs() < 1e-15 && (v2[1] - 1.0).abs() < 1e-15);
+        assert!((v3[0]).abs() < 1e-15 && (v3[1] - 1.0).abs() < 1e-15 && v3[2].abs() < 1e-15);
+    }
+
+    #[test]
+    fn angular_velocity_inverts_the_inertia_of_a_rigid_rotation() {
+        // u = ω × q for an asymmetric set of points: I⁻¹ L gives ω back.
+        let q: Vec<Vector<3>> = [[1.0, 0.2, -0.3], [-0.5, 0.8, 0.1], [0.1, -0.9, 0.7], [-0.6, -0.1, -0.5]].iter().map(|&v| Vector(v)).collect();
+        let m = [1.0, 2.0, 0.5, 1.5];
+        let w = [0.3, -1.2, 0.7];
+        let u: Vec<Vector<3>> = q.iter().map(|qk| spin_cross(&w, qk)).collect();
+        let l = angular_momentum(&q, &m, &u, &Vector::zero());
+        let back = angular_velocity(&q, &m, &l);
+        for k in 0..3 {
+            assert!((back[k] - w[k]).abs() < 1e-12, "{back:?}");
+        }
+    }
+}

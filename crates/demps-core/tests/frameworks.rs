@@ -1,0 +1,173 @@
+//! The solid frameworks against what must hold exactly: a rigid body keeps
+//! its shape and, free of torque, its angular momentum; DEM-MPS with the DEM
+//! term off, or with no contact touching, is the two-fluid step bit for bit.
+
+use demps_core::dem::{ContactMaterial, Dem, DemParams, Grains, WallDisks};
+use demps_core::framework::{DemCoupling, RigidBodies, Solids};
+use demps_core::*;
+
+const L0: f64 = 0.01;
+
+/// Solid particles on the lattice sites `sites` (units of l0, shifted by
+/// `origin`), density 2650, in a large empty box.
+fn solids<const D: usize>(sites: &[[i32; D]], origin: [f64; D], vel: impl Fn(Vector<D>) -> Vector<D>, gravity: Vector<D>, scheme: Scheme) -> Simulation<D> {
+    let pos: Vec<Vector<D>> = sites.iter().map(|s| Vector(std::array::from_fn(|k| origin[k] + s[k] as f64 * L0))).collect();
+    let n = pos.len();
+    let p = Particles { vel: pos.iter().map(|&x| vel(x)).collect(), pos, kind: vec![Kind::Solid; n], density: vec![2650.0; n], viscosity: vec![1e-6; n], ..Default::default() };
+    let params = Params {
+        l0: L0,
+        gravity,
+        scheme,
+        ppe: PpeParams { preconditioner: Preconditioner::Ic0, tolerance: 1e-10, max_iterations: 500 },
+        time: TimeParams { dt: 2e-4, adaptive: false, courant_max: 1.0, dt_min: 1e-6, dt_max: 2e-4 },
+        domain_min: Vector([-1.0; D]),
+        domain_max: Vector([1.0; D]),
+        escape_height: f64::INFINITY,
+    };
+    Simulation::new(p, params).unwrap()
+}
+
+fn block_2d(nx: i32, ny: i32) -> Vec<[i32; 2]> {
+    (0..nx).flat_map(|i| (0..ny).map(move |j| [i, j])).collect()
+}
+
+/// An asymmetric 3D body: a 4 × 3 × 2 block with one corner site removed.
+fn body_3d() -> Vec<[i32; 3]> {
+    (0..4).flat_map(|i| (0..3).flat_map(move |j| (0..2).map(move |k| [i, j, k]))).filter(|s| *s != [3, 2, 1]).collect()
+}
+
+fn pair_distances<const D: usize>(s: &Simulation<D>) -> Vec<f64> {
+    let x = &s.particles.pos;
+    (0..x.len()).flat_map(|i| (i + 1..x.len()).map(move |j| (x[j] - x[i]).norm())).collect()
+}
+
+fn all_one_body<const D: usize>(s: &mut Simulation<D>) {
+    let n = s.particles.len() as u32;
+    let b = RigidBodies::new(vec![(0..n).collect()], &s.particles).unwrap();
+    s.set_solids(Solids::Rigid(b));
+}
+
+fn free_fall_keeps_the_shape<const D: usize>(sites: &[[i32; D]]) {
+    let mut g = Vector::<D>::zero();
+    g[D - 1] = -9.81;
+    let mut s = solids(sites, [0.0; D], |_| Vector::zero(), g, Scheme::modern());
+    all_one_body(&mut s);
+    let before = pair_distances(&s);
+    let y0: f64 = s.particles.pos.iter().map(|x| x[D - 1]).sum::<f64>() / sites.len() as f64;
+    s.advance(0.1, None, |_| {}).unwrap();
+    let after = pair_distances(&s);
+    let worst = before.iter().zip(&after).map(|(a, b)| ((a - b) / a).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-13, "shape changed by {worst:e}");
+    // The centroid falls as symplectic Euler does: y0 − g dt² n(n+1)/2.
+    let n = s.step_count as f64;
+    let y: f64 = s.particles.pos.iter().map(|x| x[D - 1]).sum::<f64>() / sites.len() as f64;
+    let expect = y0 - 9.81 * 4e-8 * n * (n + 1.0) / 2.0;
+    assert!((y - expect).abs() < 1e-9 * (1.0 + expect.abs()), "centroid {y} vs {expect}");
+}
+
+#[test]
+fn a_rigid_body_in_free_fall_keeps_its_shape_to_round_off() {
+    free_fall_keeps_the_shape::<2>(&block_2d(5, 4));
+    free_fall_keeps_the_shape::<3>(&body_3d());
+}
+
+fn spin_keeps_angular_momentum<const D: usize>(sites: &[[i32; D]], w: [f64; 3]) {
+    let c: Vector<D> = Vector(std::array::from_fn(|k| sites.iter().map(|s| s[k] as f64 * L0).sum::<f64>() / sites.len() as f64));
+    let spin = move |x: Vector<D>| demps_core::dem::kinematics::spin_cross(&w, &(x - c));
+    let mut s = solids(sites, [0.0; D], spin, Vector::zero(), Scheme::modern());
+    all_one_body(&mut s);
+    let Solids::Rigid(b) = &s.solids else { unreachable!() };
+    let l0 = b.bodies[0].angular_momentum();
+    s.advance(0.5, None, |_| {}).unwrap();
+    let Solids::Rigid(b) = &s.solids else { unreachable!() };
+    let l1 = b.bodies[0].angular_momentum();
+    let norm = l0.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let err = (0..3).map(|k| (l1[k] - l0[k]).powi(2)).sum::<f64>().sqrt() / norm;
+    // It has turned (the test is not vacuous) and kept L.
+    let turned = (b.bodies[0].orientation.0[0] - 1.0).abs();
+    assert!(turned > 1e-3, "the body did not turn");
+    assert!(err < 1e-10, "angular momentum changed by {err:e} (relative)");
+}
+
+#[test]
+fn a_spinning_rigid_body_in_vacuum_keeps_its_angular_momentum() {
+    spin_keeps_angular_momentum::<2>(&block_2d(6, 3), [0.0, 0.0, 3.0]);
+    // 3D: an asymmetric body spun off its principal axes, so ω precesses
+    // while L must not.
+    spin_keeps_angular_momentum::<3>(&body_3d(), [1.0, 2.0, -1.5]);
+}
+
+/// The paper's 37-particle hexagon (side 4) at spacing `a` l0.
+fn hexagon(a: f64) -> Vec<Vector<2>> {
+    let mut out = vec![];
+    for q in -3i32..=3 {
+        for r in -3i32..=3 {
+            if (q + r).abs() <= 3 {
+                out.push(Vector([0.5 + a * L0 * (q as f64 + 0.5 * r as f64), 0.5 + a * L0 * r as f64 * 3f64.sqrt() / 2.0]));
+            }
+        }
+    }
+    out
+}
+
+/// A falling hexagonal lump over a water pool would need a tank; the
+/// coupling itself is checked on the lump alone in free fall, with gravity
+/// and the pressure of its own interior acting through the MPS step.
+fn lump_run(dem: Option<(f64, bool)>) -> Simulation<2> {
+    let a = (2.0 / 3f64.sqrt()).sqrt();
+    let pos = hexagon(a);
+    let n = pos.len();
+    let p = Particles { vel: vec![Vector([0.3, -1.0]); n], pos: pos.clone(), kind: vec![Kind::Solid; n], density: vec![2650.0; n], viscosity: vec![1e-6; n], ..Default::default() };
+    let params = Params {
+        l0: L0,
+        gravity: Vector([0.0, -9.81]),
+        scheme: Scheme::modern(),
+        ppe: PpeParams { preconditioner: Preconditioner::Ic0, tolerance: 1e-10, max_iterations: 500 },
+        time: TimeParams { dt: 5e-5, adaptive: false, courant_max: 1.0, dt_min: 1e-6, dt_max: 5e-5 },
+        domain_min: Vector([-10.0; 2]),
+        domain_max: Vector([10.0; 2]),
+        escape_height: f64::INFINITY,
+    };
+    let mut s = Simulation::new(p, params).unwrap();
+    if let Some((radius, apply)) = dem {
+        let mass = 2650.0 * L0 * L0;
+        let grains = Grains {
+            pos: pos.clone(),
+            vel: vec![Vector([0.3, -1.0]); n],
+            spin: vec![[0.0; 3]; n],
+            radius: vec![radius; n],
+            mass: vec![mass; n],
+            inertia: vec![Grains::<2>::solid_inertia(mass, radius); n],
+            material: vec![0; n],
+            id: (0..n as u32).collect(),
+        };
+        let dp = DemParams { substeps: 100, skin: 0.1 * L0, gravity: Vector::zero(), domain_min: Vector([-10.0; 2]), domain_max: Vector([10.0; 2]) };
+        let mut dem = Dem::new(grains, WallDisks::default(), vec![], vec![ContactMaterial::mud()], dp).unwrap();
+        dem.bond_touching(1e-3);
+        let mut c = DemCoupling::new(dem, (0..n as u32).collect(), &s.particles).unwrap();
+        c.apply_forces = apply;
+        s.set_solids(Solids::Dem(Box::new(c)));
+    }
+    s.advance(0.01, None, |_| {}).unwrap();
+    s
+}
+
+fn same_bits(a: &Simulation<2>, b: &Simulation<2>) -> bool {
+    let bits = |s: &Simulation<2>| s.particles.pos.iter().chain(&s.particles.vel).flat_map(|v| v.0).map(f64::to_bits).collect::<Vec<_>>();
+    bits(a) == bits(b) && a.particles.pressure.iter().zip(&b.particles.pressure).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+#[test]
+fn dem_mps_without_the_dem_term_is_two_fluid_bit_for_bit() {
+    let two_fluid = lump_run(None);
+    let radius = 0.5 * L0 * (2.0 / 3f64.sqrt()).sqrt();
+    // The DEM term switched off: bonds and springs evolve, forces do not act.
+    let off = lump_run(Some((radius, false)));
+    let Solids::Dem(c) = &off.solids else { unreachable!() };
+    assert_eq!(c.last.bonds, 90, "the lump's bonds are there");
+    assert!(same_bits(&two_fluid, &off));
+    // Grains too small to touch: the carried sub-steps alone.
+    assert!(same_bits(&two_fluid, &lump_run(Some((0.1 * L0, true)))));
+    // With the DEM term on the bonded lump differs (the test can fail).
+    assert!(!same_bits(&two_fluid, &lump_run(Some((radius, true)))));
+}
