@@ -7,5 +7,5 @@ CORE_PARAM_KEYS = frozenset({
     "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations",
     "compressibility", "source_relaxation", "clamp_negative_pressure", "neighbour_skin",
     "domain_min", "domain_max", "escape_height", "surface_asymmetry", "shifting",
-    "gradient_correction", "source", "gradient", "laplacian", "surface",
+    "gradient_correction", "source", "gradient", "laplacian", "surface", "pair_density",
 })

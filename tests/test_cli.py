@@ -86,6 +86,7 @@ class FakeSimulationError(RuntimeError):
 class FakeSim:
     fail_at = None  # simulated time at which step() raises SimulationError
     step_sleep = 0.0
+    solids = "none"  # no solid framework attached
 
     def __init__(self, dim, positions, velocities, kind, density, viscosity, params):
         n = len(kind)
@@ -194,10 +195,10 @@ def test_toml_syntax_error_exits_2(tmp_path, capsys):
 
 
 def test_missing_case_exits_2(tmp_path, capsys, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # the default cases/dam_break.toml is not here
+    monkeypatch.chdir(tmp_path)  # the default cases/mud_drop.toml is not here
     assert cli.main(["run"]) == 2
     err = capsys.readouterr().err
-    assert err.strip() == "demps: error: case file not found: cases/dam_break.toml"
+    assert err.strip() == "demps: error: case file not found: cases/mud_drop.toml"
 
 
 def test_debug_shows_traceback(tmp_path, capsys):
@@ -349,3 +350,66 @@ def test_run_real_core(tiny, tmp_path):
     code, _, err = run_cli("plot", out, "--frames", "last")
     assert code == 0, err
     assert len(list((out / "plots").glob("pressure_*.png"))) == 1
+
+
+SMALL_DROP_TOML = """
+# A 19-particle lump dropped 2 cm into a shallow pool: the mud drop in small.
+[case]
+name = "small_drop"
+dim = 2
+framework = "dem-mps"
+[particles]
+l0 = 0.01
+[time]
+end = 0.115
+dt = 1.0e-4
+[output]
+interval = 0.004
+fields = ["velocity", "pressure", "kind", "id"]
+[dem]
+substeps = 20
+[materials.water]
+density = 1000.0
+viscosity = 1.0e-6
+[materials.mud]
+phase = "solid"
+density = 2650.0
+normal_stiffness = 1.0e4
+shear_stiffness = 1.0e3
+normal_damping = 20.0
+shear_damping = 2.0
+[geometry.tank]
+min = [0.0, 0.0]
+max = [0.3, 0.12]
+[[geometry.block]]
+material = "water"
+min = [0.0, 0.0]
+max = [0.3, 0.04]
+[[geometry.lump]]
+material = "mud"
+center = [0.15, 0.0821]
+side = 3
+"""
+
+
+def test_compare_draws_fig2_and_plot_contacts_draws_fig3(tmp_path):
+    pytest.importorskip("demps._core")
+    case = tmp_path / "small_drop.toml"
+    case.write_text(SMALL_DROP_TOML)
+    out = tmp_path / "cmp"
+    code, stdout, err = run_cli("compare", case, "--out", out, "--quiet")
+    assert code == 0, err
+    for m in ("dem-mps", "two-fluid", "rigid"):
+        assert (out / m / "solid_metrics.csv").is_file()
+        assert f"{m:<10}  " in stdout or f"{m:<10} " in stdout
+    assert "impact at t = " in stdout
+    png = out / "fig2_compare.png"
+    assert png.stat().st_size > 10_000
+    # Fig. 3 from the dem-mps run; rigid runs have no contact network.
+    code, stdout, err = run_cli("plot", out / "dem-mps", "--contacts")
+    assert code == 0, err
+    assert (out / "dem-mps" / "plots" / "contacts.png").stat().st_size > 10_000
+    code, _, err = run_cli("plot", out / "rigid", "--contacts")
+    assert code == 2 and "no contacts.pvd" in err and "Traceback" not in err
+    code, _, err = run_cli("compare", case, "--models", "dem-mps,fluid", "--out", out)
+    assert code == 2 and "--models" in err

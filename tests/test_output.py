@@ -116,7 +116,7 @@ def test_pvd_valid_after_every_frame(tmp_path):
 def test_diagnostics_csv_header_and_rows(tmp_path):
     assert DIAGNOSTICS_COLUMNS == (
         "time", "dt", "max_speed", "courant", "ppe_iterations", "ppe_residual", "n_fluid",
-        "n_wall", "n_dummy", "n_lost", "n_free_surface", "kinetic_energy", "potential_energy",
+        "n_solid", "n_wall", "n_dummy", "n_lost", "n_free_surface", "kinetic_energy", "potential_energy",
         "mean_n_over_n0")
     c = DiagnosticsCsv(tmp_path / "d.csv")
     row = {k: 1.5 for k in DIAGNOSTICS_COLUMNS}

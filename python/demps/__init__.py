@@ -12,7 +12,13 @@ loaded when a `Simulation` is built.
     print(sim.diagnostics())
 """
 
+import os as _os
 from importlib import metadata as _metadata
+
+# numpy's BLAS threads spin for a while after each call and would take the
+# cores from the core's own worker pool; demps does no heavy BLAS work.
+# (Takes effect only when demps is imported before numpy.)
+_os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 try:
     __version__ = _metadata.version("demps")

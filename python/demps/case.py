@@ -87,6 +87,8 @@ class Material:
     viscosity: float | None
     #: DEM contact constants (normal_stiffness, ..., no_tension), all resolved
     contact: dict[str, Any] = field(default_factory=dict)
+    #: "liquid" or "solid" (the solid phase of the solid frameworks)
+    phase: str = "liquid"
 
 
 @dataclass(frozen=True)
@@ -113,17 +115,22 @@ class Block:
 
 @dataclass(frozen=True)
 class Lump:
-    """A 2D hexagon of grains in hexagonal packing, `side` grains a side."""
+    """A close-packed lump: a 2D hexagon of `side` particles a side, or a 3D
+    fcc ball of radius (side - 1/2) spacings; `spacing` in units of l0."""
 
     material: str
     center: tuple[float, ...]
     side: int
     velocity: tuple[float, ...]
+    spacing: float = 1.0
 
-    @property
-    def radius(self) -> int:
-        """Rings around the centre grain: side - 1."""
-        return self.side - 1
+    def half_extent(self, l0: float) -> tuple[float, ...]:
+        """Largest distance of a particle centre from the centre, per axis."""
+        a = self.spacing * l0
+        if len(self.center) == 2:
+            r = self.side - 1
+            return (r * a, r * a * math.sqrt(3) / 2)
+        return tuple([(self.side - 0.5) * a] * 3)
 
 
 @dataclass(frozen=True)
@@ -178,11 +185,22 @@ class Case:
         """Validate a parsed case (as from tomllib) and resolve its defaults."""
         return _Loader(source).load(d)
 
-    def with_overrides(self, *, end: float | None = None,
-                       directory: str | None = None) -> "Case":
-        """The same case with the end time and/or output directory replaced
-        (what `demps run --end/--out` do). `end` is validated like time.end."""
+    def with_overrides(self, *, end: float | None = None, directory: str | None = None,
+                       framework: str | None = None) -> "Case":
+        """The same case with the end time, output directory and/or framework
+        replaced (what `demps run --end/--out` and `demps compare` do). `end`
+        and `framework` are validated as in a case file; a new framework
+        drops the [dem] settings where it has no DEM and takes their
+        defaults where it needs them."""
         case = self
+        if framework is not None and framework != self.framework:
+            d = self.resolved()
+            d["case"]["framework"] = framework
+            if framework in ("dem", "dem-mps"):
+                d.setdefault("dem", {})
+            else:
+                d.pop("dem", None)
+            case = Case.from_dict(d, source=self.source)
         if end is not None:
             end = _Loader(self.source).number(P.lookup("time", "end"), end, "time.end")
             case = replace(case, time=replace(case.time, end=end))
@@ -196,18 +214,35 @@ class Case:
         return list(self.materials)
 
     @property
+    def has_solids(self) -> bool:
+        """The framework moves a solid phase with the MPS step."""
+        return self.framework in P.SOLID_FRAMEWORKS
+
+    def is_solid(self, material: str) -> bool:
+        """Particles of `material` are the solid phase of this run."""
+        return self.framework == "dem" or (self.has_solids
+                                           and self.materials[material].phase == "solid")
+
+    @property
+    def water_level(self) -> float:
+        """Top of the highest liquid block (the still-water level)."""
+        tops = [b.max[-1] for b in self.blocks if not self.is_solid(b.material)]
+        return max(tops, default=self.tank.min[-1])
+
+    @property
     def fluid_height(self) -> float:
         """H: highest block or lump top above the tank floor (last axis)."""
         floor = self.tank.min[-1]
         tops = [b.max[-1] for b in self.blocks]
-        tops += [u.center[-1] + u.radius * self.l0 * math.sqrt(3) / 2 for u in self.lumps]
+        tops += [u.center[-1] + u.half_extent(self.l0)[-1] for u in self.lumps]
         return max((t - floor for t in tops), default=0.0)
 
     @property
     def u_ref(self) -> float:
         """Reference speed sqrt(v0^2 + 2|g|H) for the Courant check."""
         g = math.sqrt(sum(x * x for x in self.gravity))
-        v0 = max((math.sqrt(sum(x * x for x in b.velocity)) for b in self.blocks), default=0.0)
+        v0 = max((math.sqrt(sum(x * x for x in b.velocity)) for b in self.blocks + self.lumps),
+                 default=0.0)
         return math.sqrt(v0 * v0 + 2.0 * g * self.fluid_height)
 
     @property
@@ -250,7 +285,7 @@ class Case:
                        "directory": self.output.directory},
             "materials": {m.name: {"density": m.density,
                                    **({} if m.viscosity is None else {"viscosity": m.viscosity}),
-                                   **m.contact}
+                                   "phase": m.phase, **m.contact}
                           for m in self.materials.values()},
             "geometry": {
                 "tank": {"min": list(self.tank.min), "max": list(self.tank.max),
@@ -261,7 +296,8 @@ class Case:
                            "velocity": list(b.velocity), "packing": b.packing}
                           for b in self.blocks],
                 "lump": [{"material": u.material, "center": list(u.center), "side": u.side,
-                          "velocity": list(u.velocity)} for u in self.lumps],
+                          "velocity": list(u.velocity), "spacing": u.spacing}
+                         for u in self.lumps],
             },
         }
         if self.dem is not None:
@@ -303,6 +339,7 @@ class Case:
             "gradient": s["gradient"],
             "laplacian": s["laplacian"],
             "surface": s["surface"],
+            "pair_density": s["pair_density"],
             "domain_min": lo,
             "domain_max": hi,
             # Spray leaving an open tank above its walls is removed, not fatal.
@@ -485,27 +522,47 @@ class _Loader:
         lumps = self.lumps(geometry, l0, tank, materials)
         if not blocks and not lumps:
             raise self.error("geometry.block", problem="add at least one [[geometry.block]]"
-                             + (" or [[geometry.lump]]" if framework == "dem" else ""))
+                             " or [[geometry.lump]]")
         dem_raw = self.table(d, "dem", "dem", False)
-        if framework == "fluid":
-            if dem_raw:
-                raise self.error("dem", dem_raw, 'applies to case.framework = "dem" only')
-            if lumps:
-                raise self.error("geometry.lump", problem='lumps are DEM grains: set '
-                                 'case.framework = "dem"')
-            for b in blocks:
-                if materials[b.material].viscosity is None:
-                    raise self.error(f"materials.{b.material}.viscosity",
-                                     problem="required for a fluid material")
-        dem = self.dem(dem_raw, materials, blocks, lumps) if framework == "dem" else None
+        if dem_raw and framework not in ("dem", "dem-mps"):
+            raise self.error("dem", dem_raw, 'applies to case.framework = "dem" or "dem-mps" '
+                             f'only (case.framework = "{framework}")')
+        if framework != "dem":
+            materials = self.phases(framework, materials, blocks, lumps)
+        dem = (self.dem(dem_raw, materials, blocks, lumps)
+               if framework in ("dem", "dem-mps") else None)
 
         case = Case(source=self.source, name=name, dim=self.dim, description=description,
                     scheme=scheme, l0=l0, gravity=gravity, time=time, output=output,
                     materials=materials, tank=tank, blocks=blocks, framework=framework,
                     lumps=lumps, dem=dem)
-        if framework == "fluid":
+        if framework != "dem":
             self.courant(case)
         return case
+
+    def phases(self, framework: str, materials: dict[str, Material], blocks,
+               lumps) -> dict[str, Material]:
+        """Check which shapes are liquid and solid; resolve solid viscosities."""
+        used = [(f"geometry.block[{i}]", b.material) for i, b in enumerate(blocks)]
+        used += [(f"geometry.lump[{i}]", u.material) for i, u in enumerate(lumps)]
+        solid = [(k, m) for k, m in used if materials[m].phase == "solid"]
+        if framework == "fluid" and solid:
+            key, m = solid[0]
+            raise self.error(f"materials.{m}.phase", "solid",
+                             f"{key} is solid but case.framework = \"fluid\" has no solid "
+                             f"phase; choose one of {_choices(P.SOLID_FRAMEWORKS)}")
+        if framework in P.SOLID_FRAMEWORKS and not solid:
+            raise self.error("case.framework", framework,
+                             'needs a block or lump of a material with phase = "solid"')
+        out = dict(materials)
+        for key, m in used:
+            mat = out[m]
+            if mat.viscosity is None:
+                if mat.phase == "liquid":
+                    raise self.error(f"materials.{m}.viscosity",
+                                     problem=f"required for a liquid (used by {key})")
+                out[m] = replace(mat, viscosity=P.SOLID_VISCOSITY)
+        return out
 
     def dem(self, raw: dict, materials: dict[str, Material], blocks, lumps) -> DemSettings:
         v = self.section(raw, "dem", "dem")
@@ -525,16 +582,16 @@ class _Loader:
         out = []
         for i, b in enumerate(raw):
             key = f"geometry.lump[{i}]"
-            if self.dim != 2:
-                raise self.error(key, b, "hexagonal lumps are 2D (case.dim = 2)")
             v = self.section(b, "geometry.lump", key)
             self.known_material(f"{key}.material", v["material"], materials)
             lump = Lump(v["material"], v["center"], v.get("side", 4),
-                        v.get("velocity", tuple([0.0] * self.dim)))
-            half = (lump.radius * l0, lump.radius * l0 * math.sqrt(3) / 2)
+                        v.get("velocity", tuple([0.0] * self.dim)),
+                        v.get("spacing", P.LUMP_SPACING[self.dim]))
+            half = lump.half_extent(l0)
+            r = 0.5 * lump.spacing * l0
             for a in range(self.dim):
-                if (lump.center[a] - half[a] - l0 / 2 < tank.min[a] - _LATTICE_TOL * l0
-                        or lump.center[a] + half[a] + l0 / 2 > tank.max[a] + _LATTICE_TOL * l0):
+                if (lump.center[a] - half[a] - r < tank.min[a] - _LATTICE_TOL * l0
+                        or lump.center[a] + half[a] + r > tank.max[a] + _LATTICE_TOL * l0):
                     raise self.error(f"{key}.center", list(lump.center),
                                      f"the lump (side {lump.side}) reaches outside the tank "
                                      f"interior along axis {a}")
@@ -583,7 +640,8 @@ class _Loader:
             m = self.section(tbl, "materials.<name>", key)
             contact = {k: m.get(k, P.lookup("materials.<name>", k).default)
                        for k in _CONTACT_KEYS}
-            out[name] = Material(name, m["density"], m.get("viscosity"), contact)
+            out[name] = Material(name, m["density"], m.get("viscosity"), contact,
+                                 m.get("phase", "liquid"))
         return out
 
     def tank(self, geometry: dict, l0: float, scheme: dict) -> Tank:

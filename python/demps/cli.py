@@ -1,11 +1,14 @@
 """The `demps` command line.
 
     demps run [CASE] [--out DIR] [--end T] [--threads N] [--quiet]
+    demps compare [CASE] [--models dem-mps,two-fluid,rigid] [--out DIR] [--end T]
     demps plot RUN [--color pressure|speed|kind] [--frames all|last|N,M] [--out DIR]
+    demps plot RUN --contacts [--times T1,T2,...]
     demps validate [hydrostatic|dam_break|all] [--schemes paper,modern] [--resolutions 25,50,100]
     demps --version
 
-CASE defaults to cases/dam_break.toml, relative to the working directory.
+CASE defaults to cases/mud_drop.toml (the paper's experiment), relative to
+the working directory.
 
 Errors are one line on stderr, ``demps: error: ...``, never a traceback
 (``--debug`` shows it): exit code 2 for bad input (case file, missing or
@@ -24,7 +27,7 @@ from .native import CoreNotBuiltError, is_simulation_error
 
 __all__ = ["main", "build_parser", "DEFAULT_CASE"]
 
-DEFAULT_CASE = "cases/dam_break.toml"
+DEFAULT_CASE = "cases/mud_drop.toml"
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -84,6 +87,24 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress and no summary")
     r.set_defaults(func=_cmd_run)
 
+    c = sub.add_parser("compare", parents=[debug], help="one case in several solid frameworks "
+                       "(the paper's Fig. 2)",
+                       description="Run a case in each solid framework, draw them side by side "
+                                   "at impact + 0.02 ... 0.10 s (Gotoh et al. 2003, Fig. 2) and "
+                                   "print their solid metrics.")
+    c.add_argument("case", nargs="?", default=DEFAULT_CASE, metavar="CASE",
+                   help=f"case file (default: {DEFAULT_CASE})")
+    c.add_argument("--models", default="dem-mps,two-fluid,rigid", metavar="A,B,...",
+                   help="frameworks to run, one row each (default: dem-mps,two-fluid,rigid)")
+    c.add_argument("--out", metavar="DIR",
+                   help="runs go to DIR/<framework>, the figure to DIR/fig2_compare.png "
+                        "(default: runs/<case name>_compare)")
+    c.add_argument("--end", type=_positive_float, metavar="T",
+                   help="simulated end time in s (overrides time.end)")
+    c.add_argument("--threads", type=_positive_int, metavar="N", help="worker threads of the core")
+    c.add_argument("--quiet", action="store_true", help="no progress bars")
+    c.set_defaults(func=_cmd_compare)
+
     p = sub.add_parser("plot", parents=[debug], help="PNG snapshots of a run",
                        description="Write PNG snapshots of a run's frames.")
     p.add_argument("run", metavar="RUN", help="run directory (or its .pvd / a .vtu file)")
@@ -92,6 +113,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", default="all", metavar="all|last|N,M",
                    help="frames to plot: all, last, or numbers like 0,10,-1 (default: all)")
     p.add_argument("--out", metavar="DIR", help="where the PNGs go (default: RUN/plots)")
+    p.add_argument("--contacts", action="store_true",
+                   help="draw the contact network instead (the paper's Fig. 3; dem and dem-mps "
+                        "runs): one PNG, RUN/plots/contacts.png")
+    p.add_argument("--times", metavar="T1,T2,...",
+                   help="with --contacts: simulated times in s (default: impact + 0.02 ... "
+                        "0.10 s when the run has solid_metrics.csv, else 6 frames spread "
+                        "over the run)")
     p.set_defaults(func=_cmd_plot)
 
     v = sub.add_parser("validate", parents=[debug], help="run validation cases and write docs/validation.md",
@@ -121,12 +149,63 @@ def _cmd_run(args) -> int:
     return EXIT_OK
 
 
+def _cmd_compare(args) -> int:
+    from pathlib import Path
+
+    from .case import load_case
+    from .compare import compare, format_table
+    from .params import SOLID_FRAMEWORKS
+
+    models = [m.strip() for m in args.models.split(",") if m.strip()]
+    bad = [m for m in models if m not in SOLID_FRAMEWORKS]
+    if bad or not models:
+        raise CaseError("--models", None, args.models,
+                        f"must be a comma list of {', '.join(SOLID_FRAMEWORKS)}")
+    case = load_case(args.case).with_overrides(end=args.end)
+    out = Path(args.out) if args.out else Path("runs") / f"{case.name}_compare"
+    result = compare(case, models, out, threads=args.threads, progress=not args.quiet,
+                     quiet=args.quiet)
+    print(format_table(result))
+    print(f"demps: wrote {result['figure']}")
+    return EXIT_OK
+
+
 def _cmd_plot(args) -> int:
+    if args.contacts:
+        return _plot_contacts(args)
     from .plot import plot_run
 
     written = plot_run(args.run, color=args.color, frames=args.frames, out_dir=args.out)
     if written:
         print(f"demps: wrote {len(written)} PNG file(s) to {written[0].parent}")
+    return EXIT_OK
+
+
+def _plot_contacts(args) -> int:
+    from pathlib import Path
+
+    from .compare import AFTER_IMPACT, impact_time, read_solid_metrics
+    from .figures import contacts_figure
+    from .plot import find_frames
+
+    run_dir, _ = find_frames(args.run)
+    if args.times:
+        try:
+            times = [float(t) for t in args.times.split(",")]
+        except ValueError:
+            raise CaseError("--times", None, args.times, "must be a comma list of times "
+                            "in s") from None
+    else:
+        try:
+            rows = read_solid_metrics(run_dir)
+            t0 = impact_time(rows)
+            times = [t0 + a for a in AFTER_IMPACT if t0 + a <= rows[-1]["time"] + 1e-9] or None
+        except (FileNotFoundError, ValueError):
+            times = None
+    out = Path(args.out) if args.out else run_dir / "plots"
+    out.mkdir(parents=True, exist_ok=True)
+    png = contacts_figure(run_dir, times, out / "contacts.png")
+    print(f"demps: wrote {png}")
     return EXIT_OK
 
 

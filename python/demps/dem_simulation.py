@@ -28,17 +28,30 @@ from .geometry import KIND_FLUID, KIND_WALL, Particles, build_particles
 from .native import load_core
 from .simulation import CoreRun, Simulation
 
-__all__ = ["DemSimulation", "DEM_DIAGNOSTICS_COLUMNS"]
+__all__ = ["DemSimulation", "DEM_DIAGNOSTICS_COLUMNS", "dem_materials", "open_simulation"]
 
 DEM_DIAGNOSTICS_COLUMNS = ("time", "dt", "substeps", "max_speed", "contacts", "bonds",
                            "broken_total", "rebuilds", "max_overlap", "kinetic_energy",
                            "rotational_energy", "spring_energy", "potential_energy")
 
 
+def dem_materials(case: Case, first_grain_material: int) -> tuple[list[dict], int]:
+    """The DEM material table of a case (file order) and the index of the
+    wall contacts' material: dem.wall_material, or the first grain material
+    without cohesion (mud does not glue to the tank), appended."""
+    names = list(case.materials)
+    materials = [dict(case.materials[m].contact) for m in names]
+    if case.dem.wall_material is not None:
+        return materials, names.index(case.dem.wall_material)
+    materials.append({**materials[first_grain_material], "cohesion": False})
+    return materials, len(materials) - 1
+
+
 class DemSimulation(CoreRun):
     """A dry DEM case and its `_core.DemSimulation`."""
 
     diagnostics_columns = DEM_DIAGNOSTICS_COLUMNS
+    has_contacts = True
 
     def __init__(self, case: Case, particles: Particles, core_sim: Any, grain_index: np.ndarray,
                  wall_index: np.ndarray, initial_bonds: int):
@@ -60,19 +73,10 @@ class DemSimulation(CoreRun):
         if threads is not None:
             core.set_threads(int(threads))
         p = build_particles(case)
-        names = list(case.materials)
         grains = np.flatnonzero(p.kind == KIND_FLUID)
         walls = np.flatnonzero(p.kind == KIND_WALL) if case.dem.wall_contacts else np.array([], int)
         l0, dim = case.l0, case.dim
-        materials = [dict(case.materials[m].contact) for m in names]
-        # The wall contact law: dem.wall_material, or the first grain
-        # material without cohesion (mud does not glue to the tank).
-        if case.dem.wall_material is not None:
-            wall_mat = names.index(case.dem.wall_material)
-        else:
-            first = int(p.material[grains[0]])
-            materials.append({**materials[first], "cohesion": False})
-            wall_mat = len(materials) - 1
+        materials, wall_mat = dem_materials(case, int(p.material[grains[0]]))
         lo, hi = case.domain
         params = {
             "dt": case.time.dt,
@@ -84,13 +88,13 @@ class DemSimulation(CoreRun):
         }
         wall_arg = {
             "positions": np.ascontiguousarray(p.positions[walls]),
-            "radius": np.full(len(walls), 0.5 * l0),
+            "radius": 0.5 * p.diameter[walls],
             "material": np.full(len(walls), wall_mat, dtype=np.uint16),
             "ids": walls.astype(np.uint32),
         }
         sim = core.DemSimulation(
             dim, np.ascontiguousarray(p.positions[grains]), np.ascontiguousarray(p.velocities[grains]),
-            np.full(len(grains), 0.5 * l0), p.density[grains] * l0 ** dim,
+            0.5 * p.diameter[grains], p.density[grains] * l0 ** dim,
             p.material[grains].astype(np.uint16), grains.astype(np.uint32), wall_arg, [],
             materials, params)
         bonds = sim.bond_touching(case.dem.bond_tolerance)
@@ -155,7 +159,7 @@ class DemSimulation(CoreRun):
             "material": self.particles.material[ids].astype(np.int32),
             "coordination": np.concatenate([self.core.coordination(),
                                             np.zeros(nw, dtype=np.uint32)]),
-            "diameter": np.full(len(ids), self.case.l0),
+            "diameter": self.particles.diameter[ids],
         }
 
     def diagnostics(self) -> dict:

@@ -15,10 +15,18 @@ Conventions:
   the interior, so corners are filled). Depth 1 .. wall_layers is wall,
   deeper is dummy. Side walls reach up to tank max along the last (vertical)
   axis; with open_top = false a lid closes the box.
-* Hexagonal packing (2D, blocks with packing = "hexagonal" and lumps): rows
+* Hexagonal packing (2D, blocks with packing = "hexagonal"): rows
   l0 sqrt(3)/2 apart, every other row shifted by l0/2, so each inner grain
-  touches six others at distance l0. A lump of side s is the regular hexagon
-  of 3 s (s - 1) + 1 grains around its centre (s = 4: the paper's 37).
+  touches six others at distance l0.
+* Lumps, at their `spacing` a (default: the close packing whose cell holds
+  l0^dim, `params.LUMP_SPACING`): in 2D the regular hexagon of
+  3 s (s - 1) + 1 particles of side s in hexagonal packing around the centre
+  (s = 4: the paper's 37); in 3D the face-centred cubic sites within
+  (s - 1/2) a of the centre (s = 4: 249). A lump particle's DEM diameter is a.
+* Solid phase: in the solid frameworks (two-fluid, dem-mps, rigid) the
+  particles of solid-phase materials are KIND_SOLID; `shape` numbers the
+  block or lump each particle came from (-1 for the tank), which makes each
+  solid shape one rigid body in the rigid framework.
 * Particle order: the blocks' particles, block by block in case-file order,
   then the lumps', then the tank's wall and dummy particles. This order is the particle
   id in the output.
@@ -33,14 +41,20 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["KIND_FLUID", "KIND_WALL", "KIND_DUMMY", "KIND_LOST", "KIND_NAMES", "Particles",
+__all__ = ["KIND_FLUID", "KIND_WALL", "KIND_DUMMY", "KIND_LOST", "KIND_SOLID", "KIND_NAMES",
+           "Particles",
            "lattice_counts", "lattice", "block_positions", "hexagonal_block_positions",
-           "hexagon_positions", "tank_particles", "build_particles"]
+           "hexagon_positions", "fcc_ball_positions", "lump_positions", "tank_particles",
+           "build_particles"]
 
 KIND_FLUID, KIND_WALL, KIND_DUMMY = 0, 1, 2
 #: set by the core for spray that left an open tank above its walls
 KIND_LOST = 3
-KIND_NAMES = {KIND_FLUID: "fluid", KIND_WALL: "wall", KIND_DUMMY: "dummy", KIND_LOST: "lost"}
+#: a particle of the solid phase (two-fluid's heavy phase, a DEM grain of
+#: dem-mps, a rigid-body particle): it takes part in the MPS step as fluid
+KIND_SOLID = 4
+KIND_NAMES = {KIND_FLUID: "fluid", KIND_WALL: "wall", KIND_DUMMY: "dummy", KIND_LOST: "lost",
+              KIND_SOLID: "solid"}
 
 
 @dataclass
@@ -53,6 +67,10 @@ class Particles:
     material: np.ndarray    # (N,) int32 index into the case's materials
     density: np.ndarray     # (N,) float64 kg/m^3
     viscosity: np.ndarray   # (N,) float64 m^2/s
+    #: (N,) float64 m: lattice spacing around the particle (DEM grain diameter)
+    diameter: np.ndarray | None = None
+    #: (N,) int32: block/lump index in case-file order (blocks first), -1 tank
+    shape: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -98,13 +116,32 @@ def hexagonal_block_positions(lo: Sequence[float], hi: Sequence[float],
 
 
 def hexagon_positions(center: Sequence[float], side: int, l0: float) -> np.ndarray:
-    """The regular hexagon of `side` grains a side in hexagonal packing (2D)."""
+    """The regular hexagon of `side` grains a side in hexagonal packing (2D),
+    neighbours `l0` apart."""
     r = side - 1
     q, p = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
     keep = np.abs(q + p).ravel() <= r
     q, p = q.ravel()[keep], p.ravel()[keep]
     xy = np.stack([q + 0.5 * p, p * np.sqrt(3.0) / 2.0], axis=1) * l0
     return np.asarray(center, dtype=np.float64) + xy
+
+
+def fcc_ball_positions(center: Sequence[float], side: int, a: float) -> np.ndarray:
+    """Face-centred cubic sites within (side - 1/2) a of `center` (a site),
+    nearest neighbours `a` apart (3D)."""
+    n = side + 1
+    i, j, k = (g.ravel() for g in np.meshgrid(*[np.arange(-2 * n, 2 * n + 1)] * 3,
+                                               indexing="ij"))
+    keep = (i + j + k) % 2 == 0  # fcc: integer sites of even sum, cube edge 2
+    idx = np.stack([i[keep], j[keep], k[keep]], axis=1) * (a / np.sqrt(2.0))
+    r = np.linalg.norm(idx, axis=1)
+    return np.asarray(center, dtype=np.float64) + idx[r < (side - 0.5) * a * (1 + 1e-9)]
+
+
+def lump_positions(center: Sequence[float], side: int, a: float) -> np.ndarray:
+    """The lump of `side` at spacing `a`: hexagon (2D) or fcc ball (3D)."""
+    return hexagon_positions(center, side, a) if len(center) == 2 else \
+        fcc_ball_positions(center, side, a)
 
 
 def tank_particles(lo: Sequence[float], hi: Sequence[float], l0: float, wall_layers: int,
@@ -139,22 +176,29 @@ def build_particles(case) -> Particles:
     # DEM grains need no viscosity (the case loader checks fluid ones have it).
     visc = np.array([case.materials[m].viscosity or 0.0 for m in names], dtype=np.float64)
 
-    pos, vel, kind, mat = [], [], [], []
-    shapes = [(block_positions(b.min, b.max, case.l0) if b.packing == "square"
-               else hexagonal_block_positions(b.min, b.max, case.l0), b) for b in case.blocks]
-    shapes += [(hexagon_positions(u.center, u.side, case.l0), u) for u in case.lumps]
-    for p, b in shapes:
+    pos, vel, kind, mat, diam, shape = [], [], [], [], [], []
+    l0 = case.l0
+    shapes = [(block_positions(b.min, b.max, l0) if b.packing == "square"
+               else hexagonal_block_positions(b.min, b.max, l0), l0, b) for b in case.blocks]
+    shapes += [(lump_positions(u.center, u.side, u.spacing * l0), u.spacing * l0, u)
+               for u in case.lumps]
+    for s, (p, a, b) in enumerate(shapes):
         pos.append(p)
         vel.append(np.broadcast_to(np.asarray(b.velocity, dtype=np.float64), p.shape))
-        kind.append(np.full(len(p), KIND_FLUID, dtype=np.uint8))
+        k = KIND_SOLID if case.has_solids and case.is_solid(b.material) else KIND_FLUID
+        kind.append(np.full(len(p), k, dtype=np.uint8))
         mat.append(np.full(len(p), names.index(b.material), dtype=np.int32))
+        diam.append(np.full(len(p), a))
+        shape.append(np.full(len(p), s, dtype=np.int32))
 
     t = case.tank
-    p, k = tank_particles(t.min, t.max, case.l0, t.wall_layers, t.dummy_layers, t.open_top)
+    p, k = tank_particles(t.min, t.max, l0, t.wall_layers, t.dummy_layers, t.open_top)
     pos.append(p)
     vel.append(np.zeros_like(p))
     kind.append(k)
     mat.append(np.zeros(len(p), dtype=np.int32))
+    diam.append(np.full(len(p), l0))
+    shape.append(np.full(len(p), -1, dtype=np.int32))
 
     material = np.concatenate(mat)
     return Particles(
@@ -164,4 +208,6 @@ def build_particles(case) -> Particles:
         material=material,
         density=dens[material],
         viscosity=visc[material],
+        diameter=np.concatenate(diam),
+        shape=np.concatenate(shape),
     )

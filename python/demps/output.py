@@ -41,7 +41,7 @@ VTK_VERTEX = 1
 VTK_LINE = 3
 
 DIAGNOSTICS_COLUMNS = ("time", "dt", "max_speed", "courant", "ppe_iterations",
-                       "ppe_residual", "n_fluid", "n_wall", "n_dummy", "n_lost", "n_free_surface",
+                       "ppe_residual", "n_fluid", "n_solid", "n_wall", "n_dummy", "n_lost", "n_free_surface",
                        "kinetic_energy", "potential_energy", "mean_n_over_n0")
 
 _VTK_TYPES = {
@@ -297,11 +297,13 @@ class RunOutput:
     PVD_NAME = "particles.pvd"
 
     CONTACTS_PVD = "contacts.pvd"
+    SOLID_CSV = "solid_metrics.csv"
     BROKEN_CSV = "broken_bonds.csv"
     BROKEN_COLUMNS = ("time", "id_a", "id_b", "tension", "x", "y", "z")
 
     def __init__(self, out_dir: str | Path, fields: Iterable[str],
-                 columns: Iterable[str] = DIAGNOSTICS_COLUMNS, contacts: bool = False):
+                 columns: Iterable[str] = DIAGNOSTICS_COLUMNS, contacts: bool = False,
+                 solids: bool = False):
         self.dir = Path(out_dir)
         self.fields = tuple(fields)
         self.frame_dir = self.dir / self.FRAME_DIR
@@ -314,7 +316,20 @@ class RunOutput:
         self.contacts_pvd = PvdWriter(self.dir / self.CONTACTS_PVD) if contacts else None
         self.broken = (DiagnosticsCsv(self.dir / self.BROKEN_CSV, self.BROKEN_COLUMNS)
                        if contacts else None)
+        self.solid_csv = None
+        if solids:
+            from .solid_metrics import SOLID_METRICS_COLUMNS
+
+            self.solid_csv = DiagnosticsCsv(self.dir / self.SOLID_CSV, SOLID_METRICS_COLUMNS)
         self.frames = 0
+
+    def write_solid_metrics(self, sim) -> dict | None:
+        """One row of solid_metrics.csv (runs with a solid phase)."""
+        if self.solid_csv is None:
+            return None
+        row = sim.solid_metrics()
+        self.solid_csv.append(row)
+        return row
 
     def write_frame(self, sim) -> Path:
         """The particle frame (and, for a DEM run, the contact network)."""

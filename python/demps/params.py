@@ -163,6 +163,7 @@ _PAPER: dict[str, Any] = {
     "gradient": "minimum_pressure",
     "laplacian": "standard",
     "surface": "number_density",
+    "pair_density": "arithmetic",
 }
 
 SCHEMES: dict[str, dict[str, Any]] = {
@@ -203,15 +204,32 @@ SECTIONS: dict[str, Section] = {
         Section("geometry.block", "array_of_tables", False,
                 "Boxes filled with particles of one material (repeat [[geometry.block]])."),
         Section("geometry.lump", "array_of_tables", False,
-                "2D hexagonal lumps of grains in hexagonal packing, as the paper's mud "
-                "lump (repeat [[geometry.lump]])."),
+                "Close-packed lumps of one material: a 2D hexagon in hexagonal packing, as "
+                "the paper's mud lump, or a 3D ball in face-centred cubic packing "
+                "(repeat [[geometry.lump]])."),
         Section("dem", "table", False,
-                "DEM integration (framework dem): sub-steps, contact search, bonds."),
+                "DEM integration (frameworks dem and dem-mps): sub-steps, contact search, "
+                "bonds."),
     ]
 }
 
 #: Values of `case.framework`.
-FRAMEWORKS = ("fluid", "dem")
+FRAMEWORKS = ("fluid", "two-fluid", "dem-mps", "rigid", "dem")
+#: The frameworks in which solid-phase particles move with the MPS step.
+SOLID_FRAMEWORKS = ("two-fluid", "dem-mps", "rigid")
+#: Values of a material's `phase`.
+PHASES = ("liquid", "solid")
+#: Kinematic viscosity of a solid-phase material that sets none [m^2/s]:
+#: that of water. The paper gives no solid viscosity; at its l0 = 1 cm and
+#: impact speed 1.4 m/s the particle Reynolds number u l0/nu is 1.4e4 with
+#: this value, so the viscous term hardly acts and the two-fluid lump is
+#: held together by its density and the pressure alone (docs/physics.md).
+SOLID_VISCOSITY = 1.0e-6
+#: Default lattice spacing of a lump, in units of l0: the close packing
+#: whose cell holds l0^dim, so each particle keeps the volume (and mass
+#: rho l0^dim) of an MPS particle and the lump's number density matches n0
+#: (hexagonal: (2/sqrt 3)^(1/2) = 1.0746; fcc: 2^(1/6) = 1.1225).
+LUMP_SPACING = {2: (2.0 / 3.0 ** 0.5) ** 0.5, 3: 2.0 ** (1.0 / 6.0)}
 
 #: Fields that `[output] fields` may list (arrays written to each .vtu frame).
 OUTPUT_FIELDS = (
@@ -228,9 +246,12 @@ PARAMS: list[Param] = [
     Param("case", "description", "str", None, "",
           doc="Free text: what the case shows."),
     Param("case", "framework", "str", None, "fluid", choices=FRAMEWORKS,
-          doc="What the particles are: fluid (MPS only) or dem (dry DEM grains, no fluid: "
-              "every block holds grains of diameter l0; the tank's wall particles are "
-              "fixed disks)."),
+          doc="What the particles are. fluid: MPS only. Solid frameworks of Gotoh et al. "
+              "(2003), on the same particles (materials with phase = \"solid\"): two-fluid "
+              "(the solid is a heavier fluid), dem-mps (two-fluid plus DEM contacts and "
+              "cohesive bonds between the solid particles), rigid (each solid block or lump "
+              "is a rigid body, Koshizuka et al. 1998). dem: dry DEM grains, no fluid (every "
+              "block holds grains; the tank's wall particles are fixed disks)."),
     # [scheme]
     Param("scheme", "name", "str", None, "modern", choices=tuple(SCHEMES),
           doc="Preset that supplies the defaults of the other [scheme] keys."),
@@ -303,6 +324,11 @@ PARAMS: list[Param] = [
           doc="Particle shifting coefficient A (0: off); each step moves fluid particles by "
               "-A l0^2 grad(n/n0), tangentially only next to the free surface (Lind et al. 2012).",
           equation="dr_i = -A l0^2 (d/n0) sum r_ij w_ij / r_ij^2"),
+    Param("scheme", "pair_density", "str", None, _from_scheme("pair_density"),
+          choices=("arithmetic", "harmonic"),
+          doc="Symmetric pair density rho_ij of the PPE between two phases: (rho_i + rho_j)/2 "
+              "or 2 rho_i rho_j/(rho_i + rho_j).",
+          equation="sum_j (c_ij / rho_ij)(p_i - p_j) = source_i"),
     Param("scheme", "neighbour_skin", "float", "l0", _from_scheme("neighbour_skin"),
           range=NON_NEGATIVE,
           doc="Extra radius of the neighbour list, so one list built at r^n also serves r*."),
@@ -343,8 +369,13 @@ PARAMS: list[Param] = [
     Param("materials.<name>", "density", "float", "kg/m^3", REQUIRED, range=POSITIVE,
           doc="Mass density rho."),
     Param("materials.<name>", "viscosity", "float", "m^2/s",
-          Derived("required for fluid particles; unused by DEM grains"), range=NON_NEGATIVE,
-          doc="Kinematic viscosity nu (water at 20 C: 1.0e-6)."),
+          Derived("required for a liquid; a solid's defaults to 1.0e-6 (water's); unused by "
+                  "dry DEM grains"), range=NON_NEGATIVE,
+          doc="Kinematic viscosity nu (water at 20 C: 1.0e-6). Pairs of particles use the "
+              "harmonic mean of rho nu.", equation="paper eqs (14)-(16)"),
+    Param("materials.<name>", "phase", "str", None, "liquid", choices=PHASES,
+          doc="liquid, or solid: in the solid frameworks (two-fluid, dem-mps, rigid) the "
+              "material's particles are the solid phase."),
     # DEM contact constants of a solid material (defaults: the paper's mud).
     Param("materials.<name>", "normal_stiffness", "float", "N/m", 1.0e6, range=POSITIVE,
           doc="Normal spring k_n (paper's mud: 1e6; per metre of depth in 2D).",
@@ -395,10 +426,17 @@ PARAMS: list[Param] = [
     Param("geometry.lump", "material", "str", None, REQUIRED,
           doc="Name of a [materials.<name>] table."),
     Param("geometry.lump", "center", "vector", "m", REQUIRED,
-          doc="Centre of the hexagon."),
+          doc="Centre of the lump (a lattice site)."),
     Param("geometry.lump", "side", "int", None, 4, range=Range(lo=2),
-          doc="Grains along each side of the hexagon: 3 s (s - 1) + 1 grains (paper: 4, "
-              "37 grains, 90 bonds)."),
+          doc="2D: particles along each side of the hexagon, 3 s (s - 1) + 1 in all (paper: "
+              "4, 37 particles, 90 bonds). 3D: the ball holds the fcc sites within "
+              "(s - 1/2) spacings of the centre (s = 4: 249 particles)."),
+    Param("geometry.lump", "spacing", "float", "l0",
+          Derived("(2/sqrt 3)^(1/2) = 1.0746 in 2D, 2^(1/6) = 1.1225 in 3D: the close packing "
+                  "whose cell holds l0^dim"), range=POSITIVE,
+          doc="Distance between neighbouring particles of the lump, which is also the "
+              "diameter of its DEM grains. The default keeps the particle volume l0^dim and "
+              "the number density of the lump within 1 % of n0."),
     Param("geometry.lump", "velocity", "vector", "m/s", Derived("zero"),
           doc="Initial velocity of the lump."),
     # [dem]

@@ -75,11 +75,11 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
     end = case.time.end if end is None else float(end)
     from .output import DIAGNOSTICS_COLUMNS
 
-    dem = hasattr(sim, "take_broken")
+    dem = getattr(sim, "has_contacts", False)
     out = RunOutput(out_dir if out_dir is not None else case.output.directory,
                     case.output.fields,
                     columns=getattr(sim, "diagnostics_columns", DIAGNOSTICS_COLUMNS),
-                    contacts=dem)
+                    contacts=dem, solids=case.has_solids)
     warnings = sim.warnings() if hasattr(sim, "warnings") else []
     if not quiet:
         for w in warnings:
@@ -101,8 +101,9 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         "case": case.resolved(),
         "num_particles": n,
         "counts": {k: int(v) for k, v in
-                   zip(("fluid", "wall", "dummy"),
-                       (sim.particles.count(i) for i in range(3)))},
+                   zip(("fluid", "wall", "dummy", "lost", "solid"),
+                       (sim.particles.count(i) for i in range(5)))},
+        "initial_bonds": int(getattr(sim, "initial_bonds", 0)),
         "start_time": _now(),
         "end_time": None,
         "sim_time_start": t0,
@@ -125,6 +126,7 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
     try:
         out.write_frame(sim)
         out.write_diagnostics(sim.diagnostics())
+        out.write_solid_metrics(sim)
         for t_out in output_times(t0, end, case.output.interval):
             while sim.time < t_out - 1e-9 * sim.dt:
                 chunk = sim.advance(t_out, max_wall_seconds=REFRESH_SECONDS)
@@ -138,6 +140,7 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
                     break  # the core made no progress: do not spin
             out.write_frame(sim)
             out.write_diagnostics(sim.diagnostics())
+            out.write_solid_metrics(sim)
         status = "completed"
     except KeyboardInterrupt:
         status, error = "interrupted", "interrupted by the user"

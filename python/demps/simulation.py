@@ -6,6 +6,14 @@ sees the particles only between calls. Arrays are always in particle-id order
 (the order of `demps.geometry.build_particles`), whatever order the core keeps
 internally.
 
+The solid frameworks (case.framework two-fluid, dem-mps, rigid) run in the
+same core simulation: the solid particles (kind 4) take part in the MPS step
+as a fluid of their own density and viscosity, and the core then applies the
+framework to them: nothing (two-fluid), the DEM contacts sub-cycled over the
+step (dem-mps: grains of the lump's spacing as diameter, mass rho l0^dim,
+bonded where they touch at the start), or the rigid projection of each solid
+block or lump (rigid).
+
 Energies (fluid particles only, 2D per unit depth), with m = rho l0^dim:
 
 * kinetic_energy = sum 1/2 m |u|^2
@@ -22,7 +30,8 @@ from typing import Any
 import numpy as np
 
 from .case import Case, load_case
-from .geometry import KIND_DUMMY, KIND_FLUID, KIND_LOST, KIND_WALL, Particles, build_particles
+from .geometry import (KIND_DUMMY, KIND_FLUID, KIND_LOST, KIND_SOLID, KIND_WALL, Particles,
+                       build_particles)
 from .native import load_core
 
 __all__ = ["CoreRun", "Simulation"]
@@ -78,6 +87,8 @@ class Simulation(CoreRun):
         self.core = core_sim
         self._last_stats: dict | None = None
         self._mass = particles.density * case.l0 ** case.dim
+        self.initial_bonds = 0
+        self.broken_total = 0
 
     @classmethod
     def from_case(cls, case: Case, *, threads: int | None = None) -> "Simulation":
@@ -92,7 +103,66 @@ class Simulation(CoreRun):
         p = build_particles(case)
         sim = core.Simulation(case.dim, p.positions, p.velocities, p.kind, p.density,
                               p.viscosity, case.sim_params())
-        return cls(case, p, sim)
+        out = cls(case, p, sim)
+        if case.framework == "dem-mps":
+            out.initial_bonds = out._attach_dem()
+        elif case.framework == "rigid":
+            solid = p.kind == KIND_SOLID
+            sim.attach_rigid([np.flatnonzero(solid & (p.shape == s)).astype(np.uint32).tolist()
+                              for s in np.unique(p.shape[solid])])
+        return out
+
+    def _attach_dem(self) -> int:
+        """The DEM of dem-mps on the solid particles (see the module docs)."""
+        from .dem_simulation import dem_materials
+
+        case, p = self.case, self.particles
+        grains = np.flatnonzero(p.kind == KIND_SOLID)
+        walls = (np.flatnonzero(p.kind == KIND_WALL) if case.dem.wall_contacts
+                 else np.array([], dtype=np.int64))
+        materials, wall_mat = dem_materials(case, int(p.material[grains[0]]))
+        wall_arg = {
+            "positions": np.ascontiguousarray(p.positions[walls]),
+            "radius": 0.5 * p.diameter[walls],
+            "material": np.full(len(walls), wall_mat, dtype=np.uint16),
+            "ids": walls.astype(np.uint32),
+        }
+        params = {"substeps": case.dem.substeps, "skin": case.dem.skin * case.l0}
+        return int(self.core.attach_dem(grains.astype(np.uint32), 0.5 * p.diameter[grains],
+                                        p.material[grains].astype(np.uint16), wall_arg,
+                                        materials, params, case.dem.bond_tolerance))
+
+    # -- the solid framework --
+    @property
+    def has_contacts(self) -> bool:
+        """A DEM runs on the solids (dem-mps): contacts and bonds are written."""
+        return self.core.solids == "dem"
+
+    def warnings(self) -> list[str]:
+        """The explicit stability limits the DEM sub-step exceeds (dem-mps)."""
+        return list(self.core.stability_warnings()) if self.has_contacts else []
+
+    def contacts(self) -> dict[str, np.ndarray]:
+        return self.core.contacts()
+
+    def take_broken(self) -> dict[str, np.ndarray]:
+        b = self.core.take_broken()
+        self.broken_total += len(b["time"])
+        return b
+
+    def solid_metrics(self) -> dict:
+        """The solid metrics of `demps.solid_metrics` now."""
+        from .solid_metrics import solid_metrics
+
+        bonds = None
+        if self.has_contacts:
+            c = self.contacts()
+            bonds = c["ids"][c["bonded"] & ~c["with_wall"]]
+        solid = self.particles.kind == KIND_SOLID
+        d = float(self.particles.diameter[solid].mean()) if solid.any() else self.case.l0
+        return solid_metrics(self.time, self.positions(), self.kind(), d,
+                             self.case.water_level, bonds=bonds,
+                             broken_bonds=self.broken_total)
 
     # -- state --
     @property
@@ -191,6 +261,7 @@ class Simulation(CoreRun):
             "ppe_iterations": ppe_it,
             "ppe_residual": ppe_res,
             "n_fluid": int(np.count_nonzero(kind == KIND_FLUID)),
+            "n_solid": int(np.count_nonzero(kind == KIND_SOLID)),
             "n_wall": int(np.count_nonzero(kind == KIND_WALL)),
             "n_dummy": int(np.count_nonzero(kind == KIND_DUMMY)),
             "n_lost": int(np.count_nonzero(kind == KIND_LOST)),

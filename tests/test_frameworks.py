@@ -1,0 +1,175 @@
+"""The three solid frameworks on the paper's mud drop, against what must
+hold: DEM-MPS with the DEM term off is two-fluid bit for bit; every
+framework keeps the lump's shape in free fall until it touches the water
+(the paper's observation); a floating rigid body settles at the Archimedes
+draft; the case rules of the solid phase give clear errors."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+try:
+    import demps  # noqa: F401
+except ImportError:  # not installed: use the source tree
+    sys.path.insert(0, str(ROOT / "python"))
+
+pytest.importorskip("demps._core")
+
+from demps.case import Case, CaseError, load_case  # noqa: E402
+from demps.geometry import KIND_FLUID, KIND_SOLID  # noqa: E402
+from demps.simulation import Simulation  # noqa: E402
+
+MUD_DROP = ROOT / "cases" / "mud_drop.toml"
+
+
+def mud_drop(framework: str, **changes) -> Case:
+    d = load_case(MUD_DROP).resolved()
+    d["case"]["framework"] = framework
+    if framework != "dem-mps":
+        d.pop("dem", None)
+    for key, value in changes.items():
+        section, name = key.split("__")
+        d[section][name] = value
+    return Case.from_dict(d, source=str(MUD_DROP))
+
+
+def near_drop(framework: str) -> Case:
+    """The mud drop with the lump 1 cm above the water: it hits at 0.045 s."""
+    d = mud_drop(framework).resolved()
+    d["geometry"]["lump"][0]["center"] = [0.39, 0.07 + 0.01 + 0.0054 + 0.0279]
+    return Case.from_dict(d, source="near_drop")
+
+
+def test_dem_mps_without_the_dem_term_is_two_fluid_bit_for_bit():
+    # Through impact and 0.03 s after it: pressure, viscosity and the
+    # carried DEM sub-steps all act, and the bonds strain.
+    two = Simulation.from_case(near_drop("two-fluid"))
+    off = Simulation.from_case(near_drop("dem-mps"))
+    off.core.dem_forces = False
+    on = Simulation.from_case(near_drop("dem-mps"))
+    for s in (two, off, on):
+        s.advance(0.075)
+    assert off.initial_bonds == 90
+    for f in ("positions", "velocities", "pressure"):
+        assert np.array_equal(getattr(two, f)(), getattr(off, f)()), f
+    # and the DEM term, on, changes the run (the comparison can fail)
+    assert not np.array_equal(two.positions(), on.positions())
+
+
+def lump_pair_distances(sim) -> np.ndarray:
+    x = sim.positions()[sim.kind() == KIND_SOLID]
+    d = np.linalg.norm(x[:, None] - x[None], axis=2)
+    return d[np.triu_indices(len(x), 1)]
+
+
+@pytest.mark.parametrize("framework", ["two-fluid", "dem-mps", "rigid"])
+def test_the_lump_keeps_its_shape_until_it_touches_the_water(framework):
+    sim = Simulation.from_case(mud_drop(framework))
+    before = lump_pair_distances(sim)
+    # The lowest disk touches the surface at t = sqrt(2 * 0.10 / g) = 0.1428 s.
+    sim.advance(0.142)
+    m = sim.solid_metrics()
+    assert m["depth_below_surface"] < -0.005  # the centres are still above the water
+    change = np.abs(lump_pair_distances(sim) / before - 1).max()
+    assert change < 0.02, f"{framework}: pair distances changed by {change:.2%}"
+    assert m["clusters_touching"] == 1
+    if framework == "dem-mps":
+        assert m["clusters_bonded"] == 1 and sim.take_broken()["time"].size == 0
+
+
+def floating_body_case(density: float, scale: int = 1) -> dict:
+    """A (10 x 6) scale l0 body on the surface of a pool (40 x 20) scale l0."""
+    L, H, w, h = 0.4 * scale, 0.2 * scale, 0.1 * scale, 0.06 * scale
+    return {
+        "case": {"name": "float", "dim": 2, "framework": "rigid"},
+        "particles": {"l0": 0.01},
+        # dt at the Courant check's limit for the tallest case
+        "time": {"end": 4.0, "dt": 8.0e-4 if scale == 1 else 6.0e-4},
+        "output": {"interval": 0.1},
+        "materials": {"water": {"density": 1000.0, "viscosity": 1.0e-6},
+                      "wood": {"density": density, "phase": "solid"}},
+        "geometry": {
+            "tank": {"min": [0.0, 0.0], "max": [L, H + h + 0.1]},
+            "block": [{"material": "water", "min": [0.0, 0.0], "max": [L, H]},
+                      {"material": "wood", "min": [(L - w) / 2, H], "max": [(L + w) / 2, H + h]}],
+        },
+    }
+
+
+def draft(sim) -> float:
+    """Still-water level away from the body minus the body's bottom face
+    (faces half a spacing outside the outermost particle centres)."""
+    x, kind, l0 = sim.positions(), sim.kind(), sim.case.l0
+    water, solid = x[kind == KIND_FLUID], x[kind == KIND_SOLID]
+    lo, hi = solid[:, 0].min(), solid[:, 0].max()
+    far = water[(water[:, 0] < lo - (hi - lo) / 2) | (water[:, 0] > hi + (hi - lo) / 2)]
+    columns = np.round(far[:, 0] / l0)
+    level = np.mean([far[columns == c, 1].max() for c in np.unique(columns)]) + l0 / 2
+    return level - (solid[:, 1].min() - l0 / 2)
+
+
+def mean_draft(scale: int, start: float, end: float) -> float:
+    """Dropped onto the surface, the body heaves about its equilibrium with
+    little damping: the draft is averaged over [start, end], sampled every 0.1 s."""
+    d = floating_body_case(500.0, scale)
+    sim = Simulation.from_case(Case.from_dict(d, source="float"))
+    drafts = []
+    for k in range(1, int(round(end / 0.1)) + 1):
+        sim.advance(0.1 * k)
+        if sim.time > start - 1e-9:
+            drafts.append(draft(sim))
+    assert abs(sim.core.rigid_bodies()[0]["spin"][2]) < 0.5  # upright, not capsized
+    return float(np.mean(drafts))
+
+
+def test_a_floating_rigid_body_settles_near_the_archimedes_draft():
+    # rho_b / rho_w x height = 0.5 x 6 cm. The free surface (p = 0) is
+    # imposed on the surface particles' centres, so at this resolution the
+    # waterline is known to within l0/2; measured: 3.23 cm, 8 % deep.
+    assert abs(mean_draft(1, 1.0, 2.0) - 0.03) < 0.01 / 3
+
+
+@pytest.mark.slow
+def test_a_floating_rigid_body_settles_at_the_archimedes_draft():
+    # Twice the resolution (20 x 12 l0 body, draft 6 cm = 6 l0): within 3 %
+    # (measured 6.10 cm, +1.6 %, averaged over 2-4 s).
+    assert mean_draft(2, 2.0, 4.0) == pytest.approx(0.06, rel=0.03)
+
+
+def test_rigid_bodies_are_one_per_solid_shape():
+    d = floating_body_case(500.0)
+    d["geometry"]["block"].append({"material": "wood", "min": [0.3, 0.2], "max": [0.35, 0.24]})
+    sim = Simulation.from_case(Case.from_dict(d, source="two bodies"))
+    bodies = sim.core.rigid_bodies()
+    assert len(bodies) == 2
+    assert bodies[0]["centroid"] == pytest.approx([0.2, 0.23])
+    assert bodies[1]["centroid"] == pytest.approx([0.325, 0.22])
+
+
+def test_solid_phase_rules_name_the_key():
+    d = floating_body_case(500.0)
+    d["case"]["framework"] = "fluid"
+    with pytest.raises(CaseError, match=r"materials\.wood\.phase .*two-fluid"):
+        Case.from_dict(d, source="f.toml")
+    d["case"]["framework"] = "two-fluid"
+    d["materials"]["wood"]["phase"] = "liquid"
+    with pytest.raises(CaseError, match=r"case\.framework = \"two-fluid\".*phase = \"solid\""):
+        Case.from_dict(d, source="f.toml")
+    d["materials"]["wood"]["phase"] = "solid"
+    d["dem"] = {"substeps": 10}
+    with pytest.raises(CaseError, match=r"dem .*dem-mps"):
+        Case.from_dict(d, source="f.toml")
+    del d["dem"]
+    del d["materials"]["water"]["viscosity"]
+    with pytest.raises(CaseError, match=r"materials\.water\.viscosity.*liquid"):
+        Case.from_dict(d, source="f.toml")
+
+
+def test_a_solid_without_viscosity_gets_the_documented_default():
+    from demps.params import SOLID_VISCOSITY
+
+    c = Case.from_dict(floating_body_case(500.0), source="f.toml")
+    assert c.materials["wood"].viscosity == SOLID_VISCOSITY == 1.0e-6
