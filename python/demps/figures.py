@@ -96,9 +96,12 @@ def _view(run_dir: Path, frames: list[VtuFrame], slab: bool) -> _View:
 
 
 def _mid_layer(frame: VtuFrame, case: dict) -> float:
-    """y of the lattice layer nearest the tank's middle (as `demps.plot`)."""
+    """y of the lattice layer nearest the tank's middle (as `demps.plot`),
+    snapped to the wall particles, which never leave the lattice (a lump
+    need not lie on it, and moving water does not)."""
     tank = case.get("geometry", {}).get("tank", {})
-    ys = frame.points[:, 1]
+    fixed = np.isin(_kind(frame), (KIND_WALL, KIND_DUMMY))
+    ys = frame.points[fixed, 1] if fixed.any() else frame.points[:, 1]
     mid = (0.5 * (tank["min"][1] + tank["max"][1]) if "min" in tank and "max" in tank
            else 0.5 * (ys.min() + ys.max()) if len(ys) else 0.0)
     return float(ys[np.argmin(np.abs(ys - mid))]) if len(ys) else mid

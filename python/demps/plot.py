@@ -3,7 +3,7 @@
 Reads the run's .vtu frames back (no ParaView needed), draws particles as
 discs of diameter l0 at true scale, equal aspect: fluid coloured by pressure
 or speed (one colour range for all plotted frames, so a series can be
-compared or animated), walls grey, dummies light grey. 3D runs are shown as a
+compared or animated), the solid phase brown, walls grey, dummies light grey. 3D runs are shown as a
 side view of a slice one lattice layer thick: the particles within l0/2 of
 the layer nearest the tank's middle along y, x against z.
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .geometry import KIND_DUMMY, KIND_FLUID, KIND_WALL
+from .geometry import KIND_DUMMY, KIND_FLUID, KIND_SOLID, KIND_WALL
 from .output import RunOutput, VtuFrame, read_pvd, read_vtu
 
 __all__ = ["COLORS", "find_frames", "select_frames", "plot_run"]
@@ -23,6 +23,7 @@ __all__ = ["COLORS", "find_frames", "select_frames", "plot_run"]
 COLORS = ("pressure", "speed", "kind")
 _GREY = {KIND_WALL: "0.45", KIND_DUMMY: "0.8"}
 _FLUID_BLUE = "#1f77b4"
+_SOLID_BROWN = "#8B4513"
 
 
 def find_frames(run: str | Path) -> tuple[Path, list[tuple[float, Path]]]:
@@ -112,7 +113,10 @@ def plot_run(run: str | Path, color: str | None = None, frames: str = "all",
     l0 = case.get("particles", {}).get("l0") or _estimate_l0(loaded[0][3].points, dim)
     if dim == 3:
         tank = case.get("geometry", {}).get("tank", {})
-        ys = loaded[0][3].points[:, 1]
+        f0 = loaded[0][3]
+        fixed = np.isin(f0.point_data.get("kind", np.zeros(f0.num_points)), (KIND_WALL, KIND_DUMMY))
+        # snap to the wall particles' layers: they never leave the lattice
+        ys = f0.points[fixed, 1] if fixed.any() else f0.points[:, 1]
         mid = (0.5 * (tank["min"][1] + tank["max"][1]) if "min" in tank and "max" in tank
                else 0.5 * (ys.min() + ys.max()))
         if len(ys):
@@ -175,8 +179,8 @@ def _draw(plt, f: VtuFrame, path: Path, color: str, vrange, box, vaxis: int, l0:
     if color == "kind":
         scatters.append(ax.scatter(x[m], y[m], c=_FLUID_BLUE, linewidths=0))
         handles = [Line2D([], [], ls="", marker="o", ms=7, mew=0, color=c, label=lab)
-                   for c, lab in ((_FLUID_BLUE, "fluid"), (_GREY[KIND_WALL], "wall"),
-                                  (_GREY[KIND_DUMMY], "dummy"))]
+                   for c, lab in ((_FLUID_BLUE, "fluid"), (_SOLID_BROWN, "solid"),
+                                  (_GREY[KIND_WALL], "wall"), (_GREY[KIND_DUMMY], "dummy"))]
         ax.legend(handles=handles, loc="upper right", fontsize="small")
     else:
         v = _values(f, color, path)
@@ -185,6 +189,9 @@ def _draw(plt, f: VtuFrame, path: Path, color: str, vrange, box, vaxis: int, l0:
         scatters.append(sc)
         unit = "Pa" if color == "pressure" else "m/s"
         fig.colorbar(sc, ax=ax, label=f"{color} [{unit}]", shrink=0.9)
+    solid = kind == KIND_SOLID  # the solid phase: always brown, on top
+    if solid.any():
+        scatters.append(ax.scatter(x[solid], y[solid], c=_SOLID_BROWN, linewidths=0))
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")

@@ -117,16 +117,20 @@ impl<const D: usize> RigidBody<D> {
         self.weight.iter().sum()
     }
 
-    /// T and ω of particle velocities `u` about the current offsets.
-    fn rigid_motion(&self, u: &[Vector<D>]) -> (Vector<D>, Spin) {
-        let q = self.offsets();
-        let total = self.mass_per_volume();
+    /// T and L (about the centroid) of particle velocities `u` at offsets `q`.
+    fn momentum(&self, q: &[Vector<D>], u: &[Vector<D>]) -> (Vector<D>, Spin) {
         let mut t = Vector::zero();
         for (uk, &m) in u.iter().zip(&self.weight) {
             t += *uk * m;
         }
-        let t = t * (1.0 / total);
-        let l = angular_momentum(&q, &self.weight, u, &t);
+        let t = t * (1.0 / self.mass_per_volume());
+        (t, angular_momentum(q, &self.weight, u, &t))
+    }
+
+    /// T and ω of particle velocities `u` about the current offsets.
+    fn rigid_motion(&self, u: &[Vector<D>]) -> (Vector<D>, Spin) {
+        let q = self.offsets();
+        let (t, l) = self.momentum(&q, u);
         (t, angular_velocity(&q, &self.weight, &l))
     }
 
@@ -140,13 +144,7 @@ impl<const D: usize> RigidBody<D> {
     fn after_step(&mut self, p: &mut Particles<D>, dt: f64) {
         let q = self.offsets();
         let u: Vec<Vector<D>> = self.particles.iter().map(|&i| p.vel[i as usize]).collect();
-        let total = self.mass_per_volume();
-        let mut t = Vector::zero();
-        for (uk, &m) in u.iter().zip(&self.weight) {
-            t += *uk * m;
-        }
-        let t = t * (1.0 / total);
-        let l = angular_momentum(&q, &self.weight, &u, &t);
+        let (t, l) = self.momentum(&q, &u);
         let w = angular_velocity(&q, &self.weight, &l);
         self.centroid += t * dt;
         self.orientation = self.orientation.turned(&w, dt);
