@@ -173,3 +173,38 @@ def test_a_solid_without_viscosity_gets_the_documented_default():
 
     c = Case.from_dict(floating_body_case(500.0), source="f.toml")
     assert c.materials["wood"].viscosity == SOLID_VISCOSITY == 1.0e-6
+
+
+@pytest.mark.parametrize("pair_density", ["arithmetic", "harmonic"])
+def test_two_fluid_layers_at_rest_have_the_hydrostatic_bottom_pressure(pair_density):
+    # Water 10 l0 deep on 10 l0 of the heavy phase (2650 kg/m^3): the bottom
+    # row, l0/2 above the floor, carries g (rho_w 0.1 m + rho_s 0.095 m)
+    # and the layers stay put (no phase inversion, no mixing by shifting);
+    # the bottom pressure swings by about 5 %, so it is averaged over 0.5-1 s.
+    d = {
+        "case": {"name": "layers", "dim": 2, "framework": "two-fluid"},
+        "scheme": {"pair_density": pair_density},
+        "particles": {"l0": 0.01},
+        "time": {"end": 1.0, "dt": 1.0e-3},
+        "materials": {"water": {"density": 1000.0, "viscosity": 1.0e-6},
+                      "mud": {"density": 2650.0, "phase": "solid"}},
+        "geometry": {"tank": {"min": [0.0, 0.0], "max": [0.2, 0.25]},
+                     "block": [{"material": "mud", "min": [0.0, 0.0], "max": [0.2, 0.1]},
+                               {"material": "water", "min": [0.0, 0.1], "max": [0.2, 0.2]}]},
+    }
+    sim = Simulation.from_case(Case.from_dict(d, source="layers"))
+    moving = (sim.kind() == KIND_FLUID) | (sim.kind() == KIND_SOLID)
+    bottom = moving & (sim.positions()[:, 1] < 0.01)
+    samples = []
+    for k in range(1, 11):
+        sim.advance(0.1 * k)
+        if sim.time > 0.5 - 1e-9:
+            samples.append(sim.pressure()[bottom].mean())
+    expect = 9.81 * (1000.0 * 0.1 + 2650.0 * 0.095)
+    assert np.mean(samples) == pytest.approx(expect, rel=0.03)
+    y = sim.positions()[:, 1]
+    assert y[sim.kind() == KIND_SOLID].max() < 0.1 + 0.01  # the heavy phase stays below
+    # at rest but for the free surface's jitter (single particles up to
+    # 0.15 m/s there, as in a one-phase tank): mean speed 0.02 m/s measured
+    speed = np.linalg.norm(sim.velocities()[moving], axis=1)
+    assert speed.mean() < 0.04

@@ -242,3 +242,20 @@ named!(Gradient { MinimumPressure => "minimum_pressure", Cmps => "cmps" });
 named!(Laplacian { Standard => "standard", HigherOrder => "higher_order" });
 named!(SurfaceTest { NumberDensity => "number_density", Asymmetry => "asymmetry" });
 named!(PairDensity { Arithmetic => "arithmetic", Harmonic => "harmonic" });
+
+#[cfg(test)]
+mod pair_density_tests {
+    use super::PairDensity;
+
+    #[test]
+    fn pair_densities_are_symmetric_means_between_the_two() {
+        for f in [PairDensity::Arithmetic, PairDensity::Harmonic] {
+            assert_eq!(f.of(1000.0, 2650.0), f.of(2650.0, 1000.0));
+            assert_eq!(f.of(1000.0, 1000.0), 1000.0);
+            let m = f.of(1000.0, 2650.0);
+            assert!(m > 1000.0 && m < 2650.0);
+        }
+        assert_eq!(PairDensity::Arithmetic.of(1000.0, 2650.0), 1825.0);
+        assert!((PairDensity::Harmonic.of(1000.0, 2650.0) - 2.0 * 2650e3 / 3650.0).abs() < 1e-9);
+    }
+}
