@@ -201,7 +201,7 @@ def test_unknown_block_key():
     ("geometry__tank__wall_layers", True, ["geometry.tank.wall_layers = true", "integer"]),
     ("case__dim", 4, ["case.dim = 4", "must be one of 2, 3"]),
     ("case__dim", 2.0, ["case.dim = 2.0", "must be an integer"]),
-    ("scheme", {"preconditioner": "ilu"}, ['scheme.preconditioner = "ilu"', '"ic0", "jacobi"']),
+    ("scheme", {"preconditioner": "ilu"}, ['scheme.preconditioner = "ilu"', '"auto", "ic0", "jacobi", "amg"']),
     ("scheme", {"name": "papr"}, ['scheme.name = "papr"', 'did you mean paper']),
     ("output", {"fields": ["pressure", "presure"]},
      ["output.fields = ", '"presure" is not one of']),

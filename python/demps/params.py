@@ -147,7 +147,7 @@ _PAPER: dict[str, Any] = {
     "surface_beta": 0.97,
     "collision_distance": 0.5,
     "collision_restitution": 0.2,
-    "preconditioner": "ic0",
+    "preconditioner": "auto",
     "ppe_tolerance": 1e-8,
     "ppe_max_iterations": 1000,
     # The paper leaves these open; the values are those of the
@@ -274,8 +274,11 @@ PARAMS: list[Param] = [
           _from_scheme("collision_restitution"), range=UNIT_INTERVAL,
           doc="Restitution coefficient of the particle collision correction."),
     Param("scheme", "preconditioner", "str", None, _from_scheme("preconditioner"),
-          choices=("ic0", "jacobi"),
-          doc="Preconditioner of the conjugate-gradient pressure solve."),
+          choices=("auto", "ic0", "jacobi", "amg"),
+          doc="Preconditioner of the conjugate-gradient pressure solve: ic0 (incomplete "
+              "Cholesky), jacobi (diagonal), amg (smoothed-aggregation multigrid, one "
+              "V-cycle: the fewest iterations on large cases), or auto: ic0 below 20 000 "
+              "pressure unknowns, amg from there on (docs/performance.md)."),
     Param("scheme", "ppe_tolerance", "float", None, _from_scheme("ppe_tolerance"),
           range=Range(lo=0.0, hi=1.0, lo_open=True, hi_open=True),
           doc="Relative residual at which the pressure Poisson solve stops."),

@@ -28,5 +28,5 @@ pub use error::{Error, Result};
 pub use params::{Params, PpeParams, Preconditioner, TimeParams};
 pub use particles::{Kind, Particles};
 pub use scheme::Scheme;
-pub use solver::{Simulation, StepStats};
+pub use solver::{PhaseTimes, Simulation, StepStats};
 pub use vector::Vector;

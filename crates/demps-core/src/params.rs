@@ -12,13 +12,24 @@ pub enum Preconditioner {
     Jacobi,
     /// Incomplete Cholesky with zero fill-in, IC(0).
     Ic0,
+    /// Smoothed-aggregation algebraic multigrid, one V-cycle.
+    Amg,
+    /// IC(0) below `AMG_FROM_ROWS` unknowns, AMG from there on.
+    Auto,
 }
+
+/// Unknowns from which `Preconditioner::Auto` takes AMG: the sizes where it
+/// overtakes IC(0) on the dam break (docs/performance.md: even at 10k
+/// particles, 1.4x faster at 40k, 2.9x at 160k).
+pub const AMG_FROM_ROWS: usize = 20_000;
 
 impl Preconditioner {
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "jacobi" => Some(Self::Jacobi),
             "ic0" => Some(Self::Ic0),
+            "amg" => Some(Self::Amg),
+            "auto" => Some(Self::Auto),
             _ => None,
         }
     }

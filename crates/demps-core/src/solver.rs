@@ -14,7 +14,7 @@
 
 use crate::error::{check_lengths, input_err, Error, Result};
 use crate::framework::Solids;
-use crate::linalg::{Ic0, Jacobi, Pcg, Preconditioner, SolveStats};
+use crate::linalg::{Amg, Ic0, Jacobi, Pcg, Preconditioner, SolveStats};
 use crate::mps::collision::collision_impulses;
 use crate::mps::kernel::{higher_order_laplacian_coeff, LatticeReference};
 use crate::mps::operators::{apply_correction, gradient_correction, minimum_neighbour_pressure, number_density, number_density_rate, pressure_gradient, viscous_acceleration};
@@ -28,6 +28,55 @@ use crate::particles::{Kind, Particles};
 use crate::scheme::{Laplacian, SourceTerm, SurfaceTest};
 use crate::vector::Vector;
 use rayon::prelude::*;
+
+/// Wall time [s] of the phases of one step (or a sum over steps), for the
+/// benchmarks: measured with `Instant`, a few tens of nanoseconds each.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Neighbour list builds (at r^n, and at r* when the skin is exceeded).
+    pub neighbours: f64,
+    /// Viscosity, advection, collisions, number density, surface test,
+    /// pressure gradient and correction, shifting.
+    pub operators: f64,
+    /// Source term and matrix assembly.
+    pub ppe_assembly: f64,
+    /// Preconditioner set-up (IC(0) factorisation).
+    pub ppe_preconditioner: f64,
+    /// Preconditioned CG iterations.
+    pub ppe_solve: f64,
+    /// The solid framework (DEM sub-steps, rigid projection).
+    pub solids: f64,
+    /// State checks, lost spray, Courant number.
+    pub other: f64,
+}
+
+impl PhaseTimes {
+    pub fn add(&mut self, o: &PhaseTimes) {
+        self.neighbours += o.neighbours;
+        self.operators += o.operators;
+        self.ppe_assembly += o.ppe_assembly;
+        self.ppe_preconditioner += o.ppe_preconditioner;
+        self.ppe_solve += o.ppe_solve;
+        self.solids += o.solids;
+        self.other += o.other;
+    }
+    pub fn total(&self) -> f64 {
+        self.neighbours + self.operators + self.ppe_assembly + self.ppe_preconditioner + self.ppe_solve + self.solids + self.other
+    }
+}
+
+/// Lap timer over the phases of a step.
+struct Laps(std::time::Instant);
+
+impl Laps {
+    /// Seconds since the last lap (or the start).
+    fn lap(&mut self) -> f64 {
+        let now = std::time::Instant::now();
+        let dt = (now - self.0).as_secs_f64();
+        self.0 = now;
+        dt
+    }
+}
 
 /// What one step did, for diagnostics and progress output.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -44,6 +93,9 @@ pub struct StepStats {
     pub n_lost: usize,
     /// The neighbour list had to be rebuilt at r* (skin exceeded).
     pub rebuilt_at_prediction: bool,
+    pub phases: PhaseTimes,
+    /// DEM pair evaluations in the step (dem-mps).
+    pub dem_contact_updates: u64,
 }
 
 /// Scratch buffers of the step: sized once, reused, never part of the state.
@@ -59,6 +111,7 @@ struct Workspace<const D: usize> {
     pcg: Pcg,
     jacobi: Jacobi,
     ic0: Ic0,
+    amg: Amg,
 }
 
 pub struct Simulation<const D: usize> {
@@ -196,9 +249,12 @@ impl<const D: usize> Simulation<D> {
         let lap_coeff = 2.0 * d / (lambda * n0_l);
         let g = self.params.gravity;
         let mut stats = StepStats { dt, ..Default::default() };
+        let mut laps = Laps(std::time::Instant::now());
+        let mut ph = PhaseTimes::default();
 
         // 1. Explicit stage at r^n.
         self.rebuild_neighbours();
+        ph.neighbours += laps.lap();
         {
             let p = &mut self.particles;
             let ws = &mut self.ws;
@@ -221,10 +277,12 @@ impl<const D: usize> Simulation<D> {
             let (p, old) = (&self.particles.pos, &self.ws.pos_old);
             p.par_iter().zip(old.par_iter()).any(|(a, b)| (*a - *b).norm_squared() > half_skin2)
         };
+        ph.operators += laps.lap();
         if moved_too_far {
             self.rebuild_neighbours();
             stats.rebuilt_at_prediction = true;
         }
+        ph.neighbours += laps.lap();
 
         let p = &mut self.particles;
         let ws = &mut self.ws;
@@ -242,6 +300,7 @@ impl<const D: usize> Simulation<D> {
         number_density(&p.pos, &ws.nl, re_n, &mut p.number_density);
         flag_surface(p, &ws.nl, &scheme, re_n, l0, n0);
         stats.n_free_surface = p.free_surface.iter().filter(|&&s| s).count();
+        ph.operators += laps.lap();
 
         // 4. Pressure Poisson equation.
         let inp = PpeInput {
@@ -275,10 +334,16 @@ impl<const D: usize> Simulation<D> {
         let pre: &mut dyn Preconditioner = match self.params.ppe.preconditioner {
             PrecondKind::Jacobi => &mut ws.jacobi,
             PrecondKind::Ic0 => &mut ws.ic0,
+            PrecondKind::Amg => &mut ws.amg,
+            PrecondKind::Auto if ws.system.matrix.n >= crate::params::AMG_FROM_ROWS => &mut ws.amg,
+            PrecondKind::Auto => &mut ws.ic0,
         };
+        ph.ppe_assembly += laps.lap();
         pre.update(&ws.system.matrix);
+        ph.ppe_preconditioner += laps.lap();
         let sys = &mut ws.system;
         stats.ppe = ws.pcg.solve(&sys.matrix, &sys.rhs, &mut sys.x, pre, self.params.ppe.tolerance, self.params.ppe.max_iterations);
+        ph.ppe_solve += laps.lap();
         sys.scatter(&mut p.pressure);
         if scheme.clamp_negative_pressure {
             p.pressure.par_iter_mut().for_each(|x| *x = x.max(0.0));
@@ -311,8 +376,14 @@ impl<const D: usize> Simulation<D> {
             p.pos.par_iter_mut().enumerate().for_each(|(i, r)| *r += dr[i]);
         }
 
+        ph.operators += laps.lap();
+
         // 7. The solid framework (DEM contacts or rigid-body projection).
         self.solids.after_step(&mut self.particles, &self.ws.pos_old, dt)?;
+        if let Solids::Dem(c) = &self.solids {
+            stats.dem_contact_updates = c.last.contact_updates;
+        }
+        ph.solids += laps.lap();
 
         self.time += dt;
         self.step_count += 1;
@@ -322,6 +393,8 @@ impl<const D: usize> Simulation<D> {
         let (vmax, imax) = self.max_speed();
         stats.max_speed = vmax;
         stats.courant = vmax * dt / l0;
+        ph.other += laps.lap();
+        stats.phases = ph;
         self.last = stats;
         self.choose_next_dt(&stats, imax)?;
         Ok(stats)

@@ -4,7 +4,7 @@
 
 use demps_core::scheme::{Gradient, Laplacian, PairDensity, SourceTerm, SurfaceTest};
 use demps_core::framework::{DemCoupling, RigidBodies, Solids};
-use demps_core::{Kind, Params, Particles, PpeParams, Preconditioner, Scheme, Simulation as Sim, StepStats, TimeParams, Vector};
+use demps_core::{Kind, Params, PhaseTimes, Particles, PpeParams, Preconditioner, Scheme, Simulation as Sim, StepStats, TimeParams, Vector};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -122,14 +122,14 @@ fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
     piece!(s.laplacian, "laplacian", Laplacian);
     piece!(s.surface, "surface", SurfaceTest);
     piece!(s.pair_density, "pair_density", PairDensity);
-    let pre: String = get(d, "preconditioner")?.unwrap_or_else(|| "ic0".into());
+    let pre: String = get(d, "preconditioner")?.unwrap_or_else(|| "auto".into());
     let dt: f64 = req(d, "dt")?;
     let p = Params {
         l0: req(d, "l0")?,
         gravity: vector::<D>(d, "gravity")?,
         scheme: s,
         ppe: PpeParams {
-            preconditioner: Preconditioner::parse(&pre).ok_or_else(|| PyValueError::new_err(format!("params.preconditioner: unknown {pre:?} (ic0 or jacobi)")))?,
+            preconditioner: Preconditioner::parse(&pre).ok_or_else(|| PyValueError::new_err(format!("params.preconditioner: unknown {pre:?} (auto, ic0, jacobi or amg)")))?,
             tolerance: get(d, "ppe_tolerance")?.unwrap_or(1e-8),
             max_iterations: get(d, "ppe_max_iterations")?.unwrap_or(1000),
         },
@@ -290,11 +290,15 @@ impl Simulation {
     fn advance<'py>(&mut self, py: Python<'py>, t_end: f64, max_wall_seconds: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
         let start = std::time::Instant::now();
         let (mut total, mut max) = (0usize, 0usize);
+        let mut phases = PhaseTimes::default();
+        let mut dem_updates = 0u64;
         let r = py.detach(|| {
             in_pool(|| {
                 on_dim!(&mut self.inner, s => s.advance(t_end, max_wall_seconds, |st| {
                     total += st.ppe.iterations;
                     max = max.max(st.ppe.iterations);
+                    phases.add(&st.phases);
+                    dem_updates += st.dem_contact_updates;
                 }))
             })
         });
@@ -303,6 +307,12 @@ impl Simulation {
         d.set_item("steps", steps)?;
         d.set_item("ppe_iterations_total", total)?;
         d.set_item("ppe_iterations_max", max)?;
+        d.set_item("dem_contact_updates", dem_updates)?;
+        let ph = PyDict::new(py);
+        for (k, v) in [("neighbours", phases.neighbours), ("operators", phases.operators), ("ppe_assembly", phases.ppe_assembly), ("ppe_preconditioner", phases.ppe_preconditioner), ("ppe_solve", phases.ppe_solve), ("solids", phases.solids), ("other", phases.other)] {
+            ph.set_item(k, v)?;
+        }
+        d.set_item("phase_seconds", ph)?;
         d.set_item("wall_seconds", start.elapsed().as_secs_f64())?;
         d.set_item("last", stats_dict(py, &on_dim!(&self.inner, s => s.last))?)?;
         Ok(d)

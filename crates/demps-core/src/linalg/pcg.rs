@@ -141,4 +141,59 @@ mod tests {
         let s = Pcg::default().solve(&a, &b, &mut x, &m, 1e-12, 10);
         assert!(s.iterations <= 1, "{s:?}");
     }
+
+    /// The 5-point Poisson matrix on an m × m grid, built sparse.
+    fn poisson_sparse(m: usize) -> CsrMatrix {
+        let mut a = CsrMatrix { n: m * m, row_ptr: vec![0], ..Default::default() };
+        for i in 0..m {
+            for j in 0..m {
+                let r = i * m + j;
+                let mut entries = vec![(r, 4.0)];
+                if i > 0 { entries.push((r - m, -1.0)); }
+                if j > 0 { entries.push((r - 1, -1.0)); }
+                if j + 1 < m { entries.push((r + 1, -1.0)); }
+                if i + 1 < m { entries.push((r + m, -1.0)); }
+                entries.sort_by_key(|e| e.0);
+                for (c, v) in entries {
+                    a.col.push(c as u32);
+                    a.val.push(v);
+                }
+                a.row_ptr.push(a.col.len());
+            }
+        }
+        a
+    }
+
+    fn amg_iterations(m: usize) -> usize {
+        let a = poisson_sparse(m);
+        let x_true: Vec<f64> = (0..a.n).map(|i| ((i * 7) % 13) as f64 - 6.0).collect();
+        let mut b = vec![0.0; a.n];
+        a.spmv(&x_true, &mut b);
+        let mut amg = crate::linalg::Amg::default();
+        amg.update(&a);
+        assert!(amg.sizes().len() >= 3, "levels {:?}", amg.sizes());
+        let mut x = vec![0.0; a.n];
+        let s = Pcg::default().solve(&a, &b, &mut x, &amg, 1e-10, 500);
+        assert!(s.converged, "{s:?}");
+        let err = x.iter().zip(&x_true).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-6, "max error {err}");
+        s.iterations
+    }
+
+    #[test]
+    fn amg_iterations_hardly_grow_with_the_size() {
+        // IC(0)-CG needs O(m) iterations on the m x m Poisson problem; a
+        // working multigrid needs about the same number at every size.
+        let (small, large) = (amg_iterations(50), amg_iterations(200));
+        eprintln!("amg iterations: 50x50 {small}, 200x200 {large}");
+        assert!(large <= 25, "{large} iterations at 200 x 200");
+        assert!(large as f64 <= 1.6 * small as f64, "{small} -> {large}");
+        let mut ic = Ic0::default();
+        let a = poisson_sparse(200);
+        ic.update(&a);
+        let b = vec![1.0; a.n];
+        let mut x = vec![0.0; a.n];
+        let s = Pcg::default().solve(&a, &b, &mut x, &ic, 1e-10, 2000);
+        assert!(s.iterations > 2 * large, "ic0 {} vs amg {large}", s.iterations);
+    }
 }

@@ -123,21 +123,25 @@ impl Preconditioner for Ic0 {
 
 /// t = aᵀ (CSR of the transpose; columns come out sorted).
 fn transpose(a: &CsrMatrix, t: &mut CsrMatrix, next: &mut Vec<usize>) {
-    let n = a.n;
-    t.n = n;
+    transpose_rect(a, a.n, t, next);
+}
+
+/// t = aᵀ for an a with `ncols` columns (t has `ncols` rows, sorted columns).
+pub(crate) fn transpose_rect(a: &CsrMatrix, ncols: usize, t: &mut CsrMatrix, next: &mut Vec<usize>) {
+    t.n = ncols;
     t.row_ptr.clear();
-    t.row_ptr.resize(n + 1, 0);
+    t.row_ptr.resize(ncols + 1, 0);
     for &j in &a.col {
         t.row_ptr[j as usize + 1] += 1;
     }
-    for i in 0..n {
+    for i in 0..ncols {
         t.row_ptr[i + 1] += t.row_ptr[i];
     }
     t.col.resize(a.col.len(), 0);
     t.val.resize(a.val.len(), 0.0);
     next.clear();
-    next.extend_from_slice(&t.row_ptr[..n]);
-    for i in 0..n {
+    next.extend_from_slice(&t.row_ptr[..ncols]);
+    for i in 0..a.n {
         let (c, v) = a.row(i);
         for k in 0..c.len() {
             let j = c[k] as usize;

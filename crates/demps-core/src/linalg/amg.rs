@@ -1,0 +1,369 @@
+//! Smoothed-aggregation algebraic multigrid (Vaněk, Mandel & Brezina 1996)
+//! as a preconditioner for CG: one symmetric V-cycle per application.
+//!
+//! Set-up, redone for every matrix (the PPE's changes each step):
+//!
+//! 1. strong connections |a_ij| ≥ θ √(a_ii a_jj), θ = 0.08 halved per level;
+//! 2. aggregates by the greedy three-pass rule: a node whose strong
+//!    neighbours are all free starts an aggregate with them; left-over
+//!    nodes join a neighbouring aggregate; the rest start their own;
+//! 3. tentative prolongator P̂ (one 1 per row: the constant, which is the
+//!    near-null vector of a Laplacian), smoothed by
+//!    damped Jacobi, P = (I − ω D⁻¹ A) P̂, ω = (4/3)/ρ(D⁻¹A), ρ bounded by
+//!    Gershgorin, on the two finest levels (coarser levels keep P̂, so their
+//!    matrices stay sparse);
+//! 4. Galerkin coarse matrix A_c = Pᵀ A P; recursively, until a level has
+//!    at most `COARSEST` unknowns, which is solved by dense Cholesky.
+//!
+//! The V-cycle smooths with damped Jacobi (ω = 2/3, `SWEEPS` before and
+//! after): parallel, and symmetric as CG needs. Every loop over rows runs
+//! in a fixed order per row, so the result does not depend on the threads.
+
+use super::precond::transpose_rect;
+use super::{CsrMatrix, Preconditioner};
+use rayon::prelude::*;
+use std::sync::Mutex;
+
+const THETA: f64 = 0.08;
+const COARSEST: usize = 150;
+const MAX_LEVELS: usize = 12;
+const SWEEPS: usize = 2;
+/// Levels whose prolongator is smoothed (finest first).
+const SMOOTHED_LEVELS: usize = 2;
+const JACOBI_OMEGA: f64 = 2.0 / 3.0;
+const NONE: u32 = u32::MAX;
+
+#[derive(Default)]
+struct Level {
+    a: CsrMatrix,
+    inv_diag: Vec<f64>,
+    /// Prolongation to this level from the next coarser one (n × n_c), and its transpose.
+    p: CsrMatrix,
+    pt: CsrMatrix,
+}
+
+/// Work vectors of one level for the V-cycle.
+#[derive(Default)]
+struct Work {
+    x: Vec<f64>,
+    b: Vec<f64>,
+    r: Vec<f64>,
+}
+
+#[derive(Default)]
+pub struct Amg {
+    levels: Vec<Level>,
+    /// Dense Cholesky factor (row-major, lower) of the coarsest matrix.
+    chol: Vec<f64>,
+    work: Mutex<Vec<Work>>,
+    // set-up scratch
+    agg: Vec<u32>,
+    next: Vec<usize>,
+}
+
+impl Amg {
+    /// Unknowns per level (finest first).
+    pub fn sizes(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.a.n).collect()
+    }
+}
+
+impl Preconditioner for Amg {
+    fn update(&mut self, a: &CsrMatrix) {
+        let mut levels = std::mem::take(&mut self.levels);
+        levels.truncate(0);
+        let mut fine = Level { a: a.clone(), ..Default::default() };
+        loop {
+            fine.a.diagonal(&mut fine.inv_diag);
+            fine.inv_diag.par_iter_mut().for_each(|d| *d = if *d != 0.0 { 1.0 / *d } else { 0.0 });
+            if fine.a.n <= COARSEST || levels.len() + 1 >= MAX_LEVELS {
+                break;
+            }
+            // θ halves per level, as coarse matrices spread their weight.
+            let theta = THETA * 0.5f64.powi(levels.len() as i32);
+            let nc = aggregate(&fine.a, theta, &mut self.agg);
+            if nc == 0 || nc * 10 > fine.a.n * 9 {
+                break; // coarsening stalled: solve this level directly
+            }
+            // Only the two finest prolongators are smoothed: smoothing on
+            // every level makes the coarse matrices of a 29-point stencil
+            // dense (measured: 848 entries per row on the fifth level at
+            // 160k particles, and a stalled coarsening); plain aggregation
+            // below keeps them sparse. Smoothing only the finest: 39
+            // iterations at 160k; the two finest: 16; all: 8 but a set-up
+            // three times as long (docs/performance.md).
+            let omega_scale = if levels.len() < SMOOTHED_LEVELS { 1.0 } else { 0.0 };
+            smoothed_prolongator(&fine.a, &fine.inv_diag, &self.agg, nc, omega_scale, &mut fine.p);
+            transpose_rect(&fine.p, nc, &mut fine.pt, &mut self.next);
+            let mut coarse = Level::default();
+            galerkin(&fine.a, &fine.p, &fine.pt, &mut coarse.a);
+            levels.push(fine);
+            fine = coarse;
+        }
+        levels.push(fine);
+        self.chol = dense_cholesky(&levels.last().unwrap().a);
+        let mut w = self.work.lock().unwrap();
+        w.resize_with(levels.len(), Work::default);
+        for (wk, l) in w.iter_mut().zip(&levels) {
+            for v in [&mut wk.x, &mut wk.b, &mut wk.r] {
+                v.resize(l.a.n, 0.0);
+            }
+        }
+        drop(w);
+        self.levels = levels;
+    }
+
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        let mut w = self.work.lock().unwrap();
+        w[0].b.copy_from_slice(r);
+        self.vcycle(0, &mut w);
+        z.copy_from_slice(&w[0].x);
+    }
+}
+
+impl Amg {
+    /// One V-cycle from level `l`: `w[0]` is level l's work, `w[1..]` the coarser ones'.
+    fn vcycle(&self, l: usize, w: &mut [Work]) {
+        let lev = &self.levels[l];
+        let (wk, rest) = w.split_first_mut().expect("a work set per level");
+        if l + 1 == self.levels.len() {
+            cholesky_solve(&self.chol, lev.a.n, &wk.b, &mut wk.x);
+            return;
+        }
+        wk.x.iter_mut().for_each(|x| *x = 0.0);
+        for _ in 0..SWEEPS {
+            jacobi_sweep(lev, wk);
+        }
+        residual(&lev.a, &wk.x, &wk.b, &mut wk.r);
+        lev.pt.spmv(&wk.r, &mut rest[0].b);
+        self.vcycle(l + 1, rest);
+        // x += P x_c
+        let xc = &rest[0].x;
+        wk.x.par_iter_mut().enumerate().for_each(|(i, x)| {
+            let (c, v) = lev.p.row(i);
+            let mut s = 0.0;
+            for k in 0..c.len() {
+                s += v[k] * xc[c[k] as usize];
+            }
+            *x += s;
+        });
+        for _ in 0..SWEEPS {
+            jacobi_sweep(lev, wk);
+        }
+    }
+}
+
+/// r = b − A x.
+fn residual(a: &CsrMatrix, x: &[f64], b: &[f64], r: &mut [f64]) {
+    r.par_iter_mut().enumerate().for_each(|(i, ri)| {
+        let (c, v) = a.row(i);
+        let mut s = b[i];
+        for k in 0..c.len() {
+            s -= v[k] * x[c[k] as usize];
+        }
+        *ri = s;
+    });
+}
+
+/// x += ω D⁻¹ (b − A x).
+fn jacobi_sweep(l: &Level, w: &mut Work) {
+    residual(&l.a, &w.x, &w.b, &mut w.r);
+    let (r, d) = (&w.r, &l.inv_diag);
+    w.x.par_iter_mut().enumerate().for_each(|(i, x)| *x += JACOBI_OMEGA * d[i] * r[i]);
+}
+
+/// Aggregate of every row into `agg`; returns the number of aggregates.
+fn aggregate(a: &CsrMatrix, theta: f64, agg: &mut Vec<u32>) -> usize {
+    let n = a.n;
+    agg.clear();
+    agg.resize(n, NONE);
+    let mut diag = Vec::new();
+    a.diagonal(&mut diag);
+    let strong = |i: usize, j: usize, v: f64| j != i && v.abs() >= theta * (diag[i] * diag[j]).abs().sqrt();
+    let mut count = 0u32;
+    // Pass 1: a node with every strong neighbour free seeds an aggregate.
+    for i in 0..n {
+        if agg[i] != NONE {
+            continue;
+        }
+        let (c, v) = a.row(i);
+        if (0..c.len()).any(|k| strong(i, c[k] as usize, v[k]) && agg[c[k] as usize] != NONE) {
+            continue;
+        }
+        agg[i] = count;
+        for k in 0..c.len() {
+            if strong(i, c[k] as usize, v[k]) {
+                agg[c[k] as usize] = count;
+            }
+        }
+        count += 1;
+    }
+    // Pass 2: free nodes join the aggregate of their strongest aggregated neighbour.
+    let pass1: Vec<u32> = agg.clone();
+    for i in 0..n {
+        if agg[i] != NONE {
+            continue;
+        }
+        let (c, v) = a.row(i);
+        let mut best = (0.0, NONE);
+        for k in 0..c.len() {
+            let j = c[k] as usize;
+            if strong(i, j, v[k]) && pass1[j] != NONE && v[k].abs() > best.0 {
+                best = (v[k].abs(), pass1[j]);
+            }
+        }
+        agg[i] = best.1;
+    }
+    // Pass 3: what is left (no strong links) forms aggregates of its own.
+    for a in agg.iter_mut() {
+        if *a == NONE {
+            *a = count;
+            count += 1;
+        }
+    }
+    count as usize
+}
+
+/// P = (I − s ω D⁻¹ A) P̂, P̂_{i,agg(i)} = 1 (s = 0: plain aggregation).
+fn smoothed_prolongator(a: &CsrMatrix, inv_diag: &[f64], agg: &[u32], nc: usize, s: f64, p: &mut CsrMatrix) {
+    let n = a.n;
+    // ρ(D⁻¹A) ≤ max_i Σ_j |a_ij| / a_ii (Gershgorin).
+    let rho = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let (_, v) = a.row(i);
+            v.iter().map(|x| x.abs()).sum::<f64>() * inv_diag[i].abs()
+        })
+        .reduce(|| 0.0, f64::max);
+    let omega = if rho > 0.0 { s * 4.0 / 3.0 / rho } else { 0.0 };
+    // Each row: the aggregates of its row of A, merged (few, so a small
+    // sorted vector per row).
+    let rows: Vec<Vec<(u32, f64)>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let (c, v) = a.row(i);
+            let mut e: Vec<(u32, f64)> = Vec::with_capacity(8);
+            let mut add = |col: u32, x: f64| match e.iter_mut().find(|(c, _)| *c == col) {
+                Some(slot) => slot.1 += x,
+                None => e.push((col, x)),
+            };
+            add(agg[i], 1.0);
+            for k in 0..c.len() {
+                add(agg[c[k] as usize], -omega * inv_diag[i] * v[k]);
+            }
+            e.sort_unstable_by_key(|x| x.0);
+            e.retain(|x| x.1 != 0.0);
+            e
+        })
+        .collect();
+    p.n = n;
+    p.row_ptr.clear();
+    p.row_ptr.push(0);
+    p.col.clear();
+    p.val.clear();
+    for r in rows {
+        for (c, v) in r {
+            debug_assert!((c as usize) < nc);
+            p.col.push(c);
+            p.val.push(v);
+        }
+        p.row_ptr.push(p.col.len());
+    }
+}
+
+/// A_c = Pᵀ (A P): two sparse products, rows in parallel.
+fn galerkin(a: &CsrMatrix, p: &CsrMatrix, pt: &CsrMatrix, ac: &mut CsrMatrix) {
+    let nc = pt.n;
+    let ap = spgemm(a, p, nc);
+    *ac = spgemm(pt, &ap, nc);
+}
+
+/// C = A B for B with `ncols` columns. Each row is accumulated in a dense
+/// per-thread buffer and written with sorted columns.
+fn spgemm(a: &CsrMatrix, b: &CsrMatrix, ncols: usize) -> CsrMatrix {
+    let rows: Vec<Vec<(u32, f64)>> = (0..a.n)
+        .into_par_iter()
+        .map_init(
+            || (vec![usize::MAX; ncols], vec![0.0; ncols], Vec::<u32>::new()),
+            |(marker, acc, cols), i| {
+                cols.clear();
+                let (ac, av) = a.row(i);
+                for k in 0..ac.len() {
+                    let (bc, bv) = b.row(ac[k] as usize);
+                    for q in 0..bc.len() {
+                        let j = bc[q] as usize;
+                        if marker[j] != i {
+                            marker[j] = i;
+                            acc[j] = 0.0;
+                            cols.push(j as u32);
+                        }
+                        acc[j] += av[k] * bv[q];
+                    }
+                }
+                cols.sort_unstable();
+                cols.iter().map(|&j| (j, acc[j as usize])).collect()
+            },
+        )
+        .collect();
+    let mut c = CsrMatrix { n: a.n, row_ptr: Vec::with_capacity(a.n + 1), ..Default::default() };
+    c.row_ptr.push(0);
+    let nnz = rows.iter().map(|r| r.len()).sum();
+    c.col.reserve(nnz);
+    c.val.reserve(nnz);
+    for r in rows {
+        for (j, v) in r {
+            c.col.push(j);
+            c.val.push(v);
+        }
+        c.row_ptr.push(c.col.len());
+    }
+    c
+}
+
+/// Lower Cholesky factor of a small SPD matrix, dense row-major.
+fn dense_cholesky(a: &CsrMatrix) -> Vec<f64> {
+    let n = a.n;
+    let mut l = vec![0.0; n * n];
+    for i in 0..n {
+        let (c, v) = a.row(i);
+        for k in 0..c.len() {
+            l[i * n + c[k] as usize] = v[k];
+        }
+    }
+    for j in 0..n {
+        let mut d = l[j * n + j];
+        for k in 0..j {
+            d -= l[j * n + k] * l[j * n + k];
+        }
+        let d = if d > 0.0 { d.sqrt() } else { f64::MIN_POSITIVE.sqrt() };
+        l[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = l[i * n + j];
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            l[i * n + j] = s / d;
+        }
+        for k in j + 1..n {
+            l[j * n + k] = 0.0;
+        }
+    }
+    l
+}
+
+fn cholesky_solve(l: &[f64], n: usize, b: &[f64], x: &mut [f64]) {
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i * n + k] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = x[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+}
