@@ -8,4 +8,5 @@ CORE_PARAM_KEYS = frozenset({
     "compressibility", "source_relaxation", "clamp_negative_pressure", "neighbour_skin",
     "domain_min", "domain_max", "escape_height", "surface_asymmetry", "shifting",
     "gradient_correction", "source", "gradient", "laplacian", "surface", "pair_density",
+    "reorder_interval",
 })

@@ -340,6 +340,7 @@ class Case:
             "laplacian": s["laplacian"],
             "surface": s["surface"],
             "pair_density": s["pair_density"],
+            "reorder_interval": s["reorder_interval"],
             "domain_min": lo,
             "domain_max": hi,
             # Spray leaving an open tank above its walls is removed, not fatal.

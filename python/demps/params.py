@@ -164,6 +164,8 @@ _PAPER: dict[str, Any] = {
     "laplacian": "standard",
     "surface": "number_density",
     "pair_density": "arithmetic",
+    # Measured slower on the shipped cases (docs/performance.md): off.
+    "reorder_interval": 0,
 }
 
 SCHEMES: dict[str, dict[str, Any]] = {
@@ -332,6 +334,12 @@ PARAMS: list[Param] = [
           doc="Symmetric pair density rho_ij of the PPE between two phases: (rho_i + rho_j)/2 "
               "or 2 rho_i rho_j/(rho_i + rho_j).",
           equation="sum_j (c_ij / rho_ij)(p_i - p_j) = source_i"),
+    Param("scheme", "reorder_interval", "int", None, _from_scheme("reorder_interval"),
+          range=Range(lo=0),
+          doc="Steps between two reorderings of the particle storage along a space-filling "
+              "(Morton) curve, so that neighbours are near in memory; 0: never. Results "
+              "change only by round-off. Off by default: the lattice order a case starts in "
+              "measured faster (docs/performance.md)."),
     Param("scheme", "neighbour_skin", "float", "l0", _from_scheme("neighbour_skin"),
           range=NON_NEGATIVE,
           doc="Extra radius of the neighbour list, so one list built at r^n also serves r*."),

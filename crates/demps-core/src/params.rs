@@ -69,6 +69,9 @@ pub struct Params<const D: usize> {
     /// last axis: spray over the walls of an open tank) is removed from the
     /// run instead of stopping it. Infinity: never.
     pub escape_height: f64,
+    /// Steps between two reorderings of the particle storage along the
+    /// Z-curve of the neighbour cells (`neighbour::morton_order`); 0: never.
+    pub reorder_interval: u64,
 }
 
 impl<const D: usize> Params<D> {

@@ -81,7 +81,39 @@ pub struct Particles<const D: usize> {
 /// `Particles::body` of a particle that belongs to no rigid body.
 pub const NO_BODY: u32 = u32::MAX;
 
+/// v ← (v[order[0]], v[order[1]], …), through `scratch`.
+fn gather<T: Copy>(v: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
+    if v.is_empty() {
+        return;
+    }
+    scratch.clear();
+    scratch.extend(order.iter().map(|&i| v[i as usize]));
+    std::mem::swap(v, scratch);
+}
+
 impl<const D: usize> Particles<D> {
+    /// Store the particles in a new order: position k gets the particle
+    /// that was at `order[k]`. Every field moves (ids too, so users still
+    /// see the original order).
+    pub fn permute(&mut self, order: &[u32]) {
+        assert_eq!(order.len(), self.len());
+        let mut vecs = Vec::new();
+        gather(&mut self.pos, order, &mut vecs);
+        gather(&mut self.vel, order, &mut vecs);
+        let mut f = Vec::new();
+        gather(&mut self.density, order, &mut f);
+        gather(&mut self.viscosity, order, &mut f);
+        gather(&mut self.pressure, order, &mut f);
+        gather(&mut self.number_density, order, &mut f);
+        let mut k = Vec::new();
+        gather(&mut self.kind, order, &mut k);
+        let mut b = Vec::new();
+        gather(&mut self.free_surface, order, &mut b);
+        let mut u = Vec::new();
+        gather(&mut self.id, order, &mut u);
+        gather(&mut self.body, order, &mut u);
+    }
+
     pub fn len(&self) -> usize {
         self.pos.len()
     }

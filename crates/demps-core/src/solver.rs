@@ -112,7 +112,12 @@ struct Workspace<const D: usize> {
     jacobi: Jacobi,
     ic0: Ic0,
     amg: Amg,
+    order_keys: Vec<(u64, u32)>,
+    order: Vec<u32>,
+    new_index: Vec<u32>,
 }
+
+
 
 pub struct Simulation<const D: usize> {
     pub particles: Particles<D>,
@@ -253,6 +258,10 @@ impl<const D: usize> Simulation<D> {
         let mut ph = PhaseTimes::default();
 
         // 1. Explicit stage at r^n.
+        let every = self.params.reorder_interval;
+        if every > 0 && self.step_count % every == 0 {
+            self.reorder();
+        }
         self.rebuild_neighbours();
         ph.neighbours += laps.lap();
         {
@@ -400,6 +409,22 @@ impl<const D: usize> Simulation<D> {
         Ok(stats)
     }
 
+    /// Store the particles along the Z-curve of the neighbour cells.
+    fn reorder(&mut self) {
+        let ws = &mut self.ws;
+        let h = self.params.max_radius() + self.params.scheme.neighbour_skin * self.params.l0;
+        crate::neighbour::morton_order(&self.particles.pos, self.params.domain_min, h, &mut ws.order_keys, &mut ws.order);
+        if ws.order.iter().enumerate().all(|(k, &i)| k == i as usize) {
+            return;
+        }
+        self.particles.permute(&ws.order);
+        ws.new_index.resize(ws.order.len(), 0);
+        for (k, &old) in ws.order.iter().enumerate() {
+            ws.new_index[old as usize] = k as u32;
+        }
+        self.solids.renumber(&ws.new_index);
+    }
+
     /// Largest fluid speed and the (original) id of the particle.
     pub fn max_speed(&self) -> (f64, u32) {
         let p = &self.particles;
@@ -517,6 +542,7 @@ mod tests {
             domain_min: Vector([0.0, 0.0]),
             domain_max: Vector([1.0, 1.0]),
             escape_height,
+            reorder_interval: 0,
         };
         Simulation::new(p, params).unwrap()
     }

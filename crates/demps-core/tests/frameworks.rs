@@ -23,6 +23,7 @@ fn solids<const D: usize>(sites: &[[i32; D]], origin: [f64; D], vel: impl Fn(Vec
         domain_min: Vector([-1.0; D]),
         domain_max: Vector([1.0; D]),
         escape_height: f64::INFINITY,
+        reorder_interval: 25,
     };
     Simulation::new(p, params).unwrap()
 }
@@ -36,8 +37,17 @@ fn body_3d() -> Vec<[i32; 3]> {
     (0..4).flat_map(|i| (0..3).flat_map(move |j| (0..2).map(move |k| [i, j, k]))).filter(|s| *s != [3, 2, 1]).collect()
 }
 
+/// Positions in id order (storage is reordered along the Z-curve).
+fn by_id<const D: usize>(s: &Simulation<D>) -> Vec<Vector<D>> {
+    let mut x = vec![Vector::zero(); s.particles.len()];
+    for (k, &id) in s.particles.id.iter().enumerate() {
+        x[id as usize] = s.particles.pos[k];
+    }
+    x
+}
+
 fn pair_distances<const D: usize>(s: &Simulation<D>) -> Vec<f64> {
-    let x = &s.particles.pos;
+    let x = &by_id(s);
     (0..x.len()).flat_map(|i| (i + 1..x.len()).map(move |j| (x[j] - x[i]).norm())).collect()
 }
 
@@ -127,6 +137,7 @@ fn lump_run(dem: Option<(f64, bool)>) -> Simulation<2> {
         domain_min: Vector([-10.0; 2]),
         domain_max: Vector([10.0; 2]),
         escape_height: f64::INFINITY,
+        reorder_interval: 25,
     };
     let mut s = Simulation::new(p, params).unwrap();
     if let Some((radius, apply)) = dem {
@@ -153,6 +164,8 @@ fn lump_run(dem: Option<(f64, bool)>) -> Simulation<2> {
 }
 
 fn same_bits(a: &Simulation<2>, b: &Simulation<2>) -> bool {
+    // Both runs reorder alike (the order is a function of the positions).
+    assert_eq!(a.particles.id, b.particles.id);
     let bits = |s: &Simulation<2>| s.particles.pos.iter().chain(&s.particles.vel).flat_map(|v| v.0).map(f64::to_bits).collect::<Vec<_>>();
     bits(a) == bits(b) && a.particles.pressure.iter().zip(&b.particles.pressure).all(|(x, y)| x.to_bits() == y.to_bits())
 }

@@ -55,7 +55,7 @@ const PARAM_KEYS: &[&str] = &[
     "collision_distance", "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations", "compressibility",
     "source_relaxation", "clamp_negative_pressure", "domain_min", "domain_max", "neighbour_skin", "scheme",
     "escape_height", "surface_asymmetry", "shifting", "gradient_correction", "source", "gradient", "laplacian", "surface",
-    "pair_density",
+    "pair_density", "reorder_interval",
 ];
 
 pub(crate) fn get<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<T>> {
@@ -143,6 +143,7 @@ fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
         domain_min: vector::<D>(d, "domain_min")?,
         domain_max: vector::<D>(d, "domain_max")?,
         escape_height: get(d, "escape_height")?.unwrap_or(f64::INFINITY),
+        reorder_interval: get(d, "reorder_interval")?.unwrap_or(0),
     };
     p.validate().map_err(|e| PyValueError::new_err(format!("params.{e}")))?;
     p.scheme.validate_for_dim(D).map_err(|e| PyValueError::new_err(format!("params.{e}")))?;

@@ -43,6 +43,16 @@ impl<const D: usize> Solids<D> {
         }
     }
 
+    /// The particles were reordered: particle `old` is now at `new_index[old]`.
+    pub fn renumber(&mut self, new_index: &[u32]) {
+        let map = |v: &mut Vec<u32>| v.iter_mut().for_each(|i| *i = new_index[*i as usize]);
+        match self {
+            Solids::None => {}
+            Solids::Dem(c) => map(&mut c.particle),
+            Solids::Rigid(b) => b.bodies.iter_mut().for_each(|body| map(&mut body.particles)),
+        }
+    }
+
     pub fn name(&self) -> &'static str {
         match self {
             Solids::None => "none",

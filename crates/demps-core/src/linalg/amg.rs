@@ -31,6 +31,11 @@ const SWEEPS: usize = 2;
 /// Levels whose prolongator is smoothed (finest first).
 const SMOOTHED_LEVELS: usize = 2;
 const JACOBI_OMEGA: f64 = 2.0 / 3.0;
+/// Largest coarsest level solved by dense Cholesky; a larger one (where the
+/// coarsening stalled) gets `COARSE_SWEEPS` Jacobi sweeps instead, which
+/// keeps the memory linear (a dense factor of 58 000 unknowns is 27 GB).
+const DENSE_MAX: usize = 2000;
+const COARSE_SWEEPS: usize = 20;
 const NONE: u32 = u32::MAX;
 
 #[derive(Default)]
@@ -101,7 +106,8 @@ impl Preconditioner for Amg {
             fine = coarse;
         }
         levels.push(fine);
-        self.chol = dense_cholesky(&levels.last().unwrap().a);
+        let last = &levels.last().unwrap().a;
+        self.chol = if last.n <= DENSE_MAX { dense_cholesky(last) } else { Vec::new() };
         let mut w = self.work.lock().unwrap();
         w.resize_with(levels.len(), Work::default);
         for (wk, l) in w.iter_mut().zip(&levels) {
@@ -127,7 +133,14 @@ impl Amg {
         let lev = &self.levels[l];
         let (wk, rest) = w.split_first_mut().expect("a work set per level");
         if l + 1 == self.levels.len() {
-            cholesky_solve(&self.chol, lev.a.n, &wk.b, &mut wk.x);
+            if self.chol.is_empty() {
+                wk.x.iter_mut().for_each(|x| *x = 0.0);
+                for _ in 0..COARSE_SWEEPS {
+                    jacobi_sweep(lev, wk);
+                }
+            } else {
+                cholesky_solve(&self.chol, lev.a.n, &wk.b, &mut wk.x);
+            }
             return;
         }
         wk.x.iter_mut().for_each(|x| *x = 0.0);

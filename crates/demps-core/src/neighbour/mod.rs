@@ -3,6 +3,8 @@
 
 mod cell_grid;
 mod list;
+pub mod order;
 
 pub use cell_grid::CellGrid;
 pub use list::NeighbourList;
+pub use order::morton_order;
