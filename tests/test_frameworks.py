@@ -69,8 +69,9 @@ def lump_pair_distances(sim) -> np.ndarray:
 def test_the_lump_keeps_its_shape_until_it_touches_the_water(framework):
     sim = Simulation.from_case(mud_drop(framework))
     before = lump_pair_distances(sim)
-    # The lowest disk touches the surface at t = sqrt(2 * 0.10 / g) = 0.1428 s.
-    sim.advance(0.142)
+    # The lowest disk touches the surface at t = sqrt(2 * 0.10 / g) = 0.1428 s;
+    # at 0.140 s it is 4 mm above it (centres 1.4 l0 from the top water row).
+    sim.advance(0.140)
     m = sim.solid_metrics()
     assert m["depth_below_surface"] < -0.005  # the centres are still above the water
     change = np.abs(lump_pair_distances(sim) / before - 1).max()
