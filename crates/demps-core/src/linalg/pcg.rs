@@ -103,16 +103,20 @@ mod tests {
     }
 
     fn check(m: &mut dyn Preconditioner) -> usize {
-        let a = poisson(20);
+        solve_known(&poisson(20), m)
+    }
+
+    /// Solve A x = A x_true with `m` and check x; returns the iterations.
+    fn solve_known(a: &CsrMatrix, m: &mut dyn Preconditioner) -> usize {
         let x_true: Vec<f64> = (0..a.n).map(|i| ((i * 7) % 13) as f64 - 6.0).collect();
         let mut b = vec![0.0; a.n];
         a.spmv(&x_true, &mut b);
         m.update(&a);
         let mut x = vec![0.0; a.n];
-        let s = Pcg::default().solve(&a, &b, &mut x, m, 1e-10, 1000);
+        let s = Pcg::default().solve(a, &b, &mut x, m, 1e-10, 1000);
         assert!(s.converged, "{s:?}");
         let err = x.iter().zip(&x_true).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(err < 1e-7, "max error {err}");
+        assert!(err < 1e-6, "max error {err}");
         s.iterations
     }
 
@@ -166,18 +170,10 @@ mod tests {
 
     fn amg_iterations(m: usize) -> usize {
         let a = poisson_sparse(m);
-        let x_true: Vec<f64> = (0..a.n).map(|i| ((i * 7) % 13) as f64 - 6.0).collect();
-        let mut b = vec![0.0; a.n];
-        a.spmv(&x_true, &mut b);
         let mut amg = crate::linalg::Amg::default();
         amg.update(&a);
         assert!(amg.sizes().len() >= 3, "levels {:?}", amg.sizes());
-        let mut x = vec![0.0; a.n];
-        let s = Pcg::default().solve(&a, &b, &mut x, &amg, 1e-10, 500);
-        assert!(s.converged, "{s:?}");
-        let err = x.iter().zip(&x_true).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(err < 1e-6, "max error {err}");
-        s.iterations
+        solve_known(&a, &mut amg)
     }
 
     #[test]

@@ -1,0 +1,30 @@
+"""The benchmark script runs and writes its JSON (speed itself is measured
+by running it, not tested: docs/performance.md)."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("demps._core")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_benchmark_script_writes_phases_and_memory(tmp_path):
+    out = tmp_path / "b.json"
+    r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--only",
+                        "mud_drop_rigid", "--out", str(out)], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "mud_drop_rigid" in r.stdout
+    d = json.loads(out.read_text())
+    res = d["results"][0]
+    assert d["machine"]["cores"] >= 1
+    assert res["particles"] == 1207 and res["steps"] == 1000
+    phases = res["phase_seconds_per_step"]
+    assert set(phases) == {"neighbours", "operators", "ppe_assembly", "ppe_preconditioner",
+                           "ppe_solve", "solids", "other"}
+    # the phases are the step, up to the loop around them
+    assert 0.8 * res["seconds_per_step"] < sum(phases.values()) <= res["seconds_per_step"]
+    assert res["peak_rss_mb"] > 0 and res["ppe_iterations_mean"] > 0
