@@ -4,6 +4,7 @@ framework keeps the lump's shape in free fall until it touches the water
 (the paper's observation); a floating rigid body settles at the Archimedes
 draft; the case rules of the solid phase give clear errors."""
 
+import math
 import sys
 from pathlib import Path
 
@@ -87,8 +88,8 @@ def floating_body_case(density: float, scale: int = 1) -> dict:
     return {
         "case": {"name": "float", "dim": 2, "framework": "rigid"},
         "particles": {"l0": 0.01},
-        # dt at the Courant check's limit for the tallest case
-        "time": {"end": 4.0, "dt": 8.0e-4 if scale == 1 else 6.0e-4},
+        # dt just under the case loader's Courant limit, 0.2 l0 / sqrt(2 g (H + h))
+        "time": {"end": 4.0, "dt": 0.18 * 0.01 / math.sqrt(2 * 9.81 * (H + h))},
         "output": {"interval": 0.1},
         "materials": {"water": {"density": 1000.0, "viscosity": 1.0e-6},
                       "wood": {"density": density, "phase": "solid"}},
@@ -112,14 +113,14 @@ def draft(sim) -> float:
     return level - (solid[:, 1].min() - l0 / 2)
 
 
-def mean_draft(scale: int, start: float, end: float) -> float:
+def mean_draft(scale: int, start: float, end: float, every: float = 0.1) -> float:
     """Dropped onto the surface, the body heaves about its equilibrium with
-    little damping: the draft is averaged over [start, end], sampled every 0.1 s."""
+    little damping: the draft is averaged over [start, end], sampled `every` s."""
     d = floating_body_case(500.0, scale)
     sim = Simulation.from_case(Case.from_dict(d, source="float"))
     drafts = []
-    for k in range(1, int(round(end / 0.1)) + 1):
-        sim.advance(0.1 * k)
+    for k in range(1, int(round(end / every)) + 1):
+        sim.advance(every * k)
         if sim.time > start - 1e-9:
             drafts.append(draft(sim))
     assert abs(sim.core.rigid_bodies()[0]["spin"][2]) < 0.5  # upright, not capsized
@@ -129,15 +130,18 @@ def mean_draft(scale: int, start: float, end: float) -> float:
 def test_a_floating_rigid_body_settles_near_the_archimedes_draft():
     # rho_b / rho_w x height = 0.5 x 6 cm. The free surface (p = 0) is
     # imposed on the surface particles' centres, so at this resolution the
-    # waterline is known to within l0/2; measured: 3.23 cm, 8 % deep.
+    # waterline is known to within l0/2; measured: 3.14 cm, 4.7 % deep.
     assert abs(mean_draft(1, 1.0, 2.0) - 0.03) < 0.01 / 3
 
 
 @pytest.mark.slow
 def test_a_floating_rigid_body_settles_at_the_archimedes_draft():
-    # Twice the resolution (20 x 12 l0 body, draft 6 cm = 6 l0): within 3 %
-    # (measured 6.10 cm, +1.6 %, averaged over 2-4 s).
-    assert mean_draft(2, 2.0, 4.0) == pytest.approx(0.06, rel=0.03)
+    # A 30 x 18 l0 body (draft 9 l0) on a pool 60 l0 deep: within 3 %
+    # (measured 9.25 cm, +2.8 %; the 20 x 12 l0 body gives +3.0 %, the
+    # 10 x 6 l0 one +4.7 %). The heave (amplitude up to a few cm) is
+    # sampled every 0.02 s so that the mean over 2-4 s is not aliased.
+    # About 7 minutes on 2 cores.
+    assert mean_draft(3, 2.0, 4.0, every=0.02) == pytest.approx(0.09, rel=0.03)
 
 
 def test_rigid_bodies_are_one_per_solid_shape():
