@@ -24,6 +24,7 @@ Energies (fluid particles only, 2D per unit depth), with m = rho l0^dim:
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any
 
@@ -37,16 +38,18 @@ from .native import load_core
 __all__ = ["CoreRun", "Simulation"]
 
 
-class CoreRun:
+class CoreRun(ABC):
     """What every run in the core offers the run loop: a `case`, the core
-    object `core` (with time, dt, step_count) and `from_case`."""
+    object `core` (with time, dt, step_count) and `from_case`, which each
+    kind of run (`Simulation`, `DemSimulation`) defines."""
 
     case: Case
     core: Any
 
     @classmethod
-    def from_case(cls, case: Case, **kwargs):
-        raise NotImplementedError
+    @abstractmethod
+    def from_case(cls, case: Case, **kwargs) -> "CoreRun":
+        """Build the run of `case` in the core."""
 
     @classmethod
     def from_file(cls, path: str | Path, **kwargs):

@@ -173,7 +173,7 @@ impl DemSimulation {
 
     /// The explicit limits the sub-step exceeds, one message each.
     fn stability_warnings(&self) -> Vec<String> {
-        on_dim!(&self.inner, s => s.stability_warnings(self.dt / s.params.substeps as f64).into_iter().map(|w| w.message).collect())
+        on_dim!(&self.inner, s => warning_messages(s, self.dt))
     }
 
     #[getter]
@@ -296,4 +296,9 @@ pub(crate) fn broken_dict<'py, const D: usize>(py: Python<'py>, s: &mut Dem<D>) 
     d.set_item("tension", PyArray1::from_vec(py, b.iter().map(|x| x.tension).collect()))?;
     d.set_item("position", array2(py, b.iter().map(|x| x.position.0)))?;
     Ok(d)
+}
+
+/// The stability warnings of a DEM whose outer step is `outer_dt`.
+pub(crate) fn warning_messages<const D: usize>(s: &Dem<D>, outer_dt: f64) -> Vec<String> {
+    s.stability_warnings(outer_dt / s.params.substeps as f64).into_iter().map(|w| w.message).collect()
 }

@@ -412,10 +412,7 @@ impl Simulation {
     }
     /// The explicit limits the DEM sub-step exceeds, one message each.
     fn stability_warnings(&self) -> PyResult<Vec<String>> {
-        on_dim!(&self.inner, s => {
-            let c = coupling(&s.solids)?;
-            Ok(c.dem.stability_warnings(s.dt / c.dem.params.substeps as f64).into_iter().map(|w| w.message).collect())
-        })
+        on_dim!(&self.inner, s => Ok(dem::warning_messages(&coupling(&s.solids)?.dem, s.dt)))
     }
     /// Each rigid body: centroid, velocity, spin (3), orientation quaternion (w, x, y, z).
     fn rigid_bodies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {

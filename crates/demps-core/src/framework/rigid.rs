@@ -77,6 +77,10 @@ pub struct RigidBody<const D: usize> {
     /// Translational velocity T and angular velocity ω after the last step.
     pub velocity: Vector<D>,
     pub spin: Spin,
+    /// Scratch of `after_step` (offsets, velocities), kept so that a step
+    /// allocates nothing.
+    q: Vec<Vector<D>>,
+    u: Vec<Vector<D>>,
 }
 
 impl<const D: usize> RigidBody<D> {
@@ -99,7 +103,7 @@ impl<const D: usize> RigidBody<D> {
         }
         let centroid = c * (1.0 / total);
         let reference: Vec<Vector<D>> = particles.iter().map(|&i| p.pos[i as usize] - centroid).collect();
-        let mut body = RigidBody { particles, reference, weight, centroid, orientation: Orientation::IDENTITY, velocity: Vector::zero(), spin: [0.0; 3] };
+        let mut body = RigidBody { particles, reference, weight, centroid, orientation: Orientation::IDENTITY, velocity: Vector::zero(), spin: [0.0; 3], q: vec![], u: vec![] };
         if body.particles.len() > 1 && !inverse_inertia_exists::<D>(&body.offsets(), &body.weight) {
             return input_err("rigid.bodies", "the body's particles are collinear: its inertia cannot be inverted");
         }
@@ -110,7 +114,14 @@ impl<const D: usize> RigidBody<D> {
 
     /// Offsets R q_k^ref at the current orientation.
     pub fn offsets(&self) -> Vec<Vector<D>> {
-        self.reference.iter().map(|q| self.orientation.rotate(q)).collect()
+        let mut q = Vec::with_capacity(self.reference.len());
+        self.offsets_into(&mut q);
+        q
+    }
+
+    fn offsets_into(&self, q: &mut Vec<Vector<D>>) {
+        q.clear();
+        q.extend(self.reference.iter().map(|r| self.orientation.rotate(r)));
     }
 
     pub fn mass_per_volume(&self) -> f64 {
@@ -142,13 +153,15 @@ impl<const D: usize> RigidBody<D> {
     }
 
     fn after_step(&mut self, p: &mut Particles<D>, dt: f64) {
-        let q = self.offsets();
-        let u: Vec<Vector<D>> = self.particles.iter().map(|&i| p.vel[i as usize]).collect();
+        let (mut q, mut u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
+        self.offsets_into(&mut q);
+        u.clear();
+        u.extend(self.particles.iter().map(|&i| p.vel[i as usize]));
         let (t, l) = self.momentum(&q, &u);
         let w = angular_velocity(&q, &self.weight, &l);
         self.centroid += t * dt;
         self.orientation = self.orientation.turned(&w, dt);
-        let q = self.offsets();
+        self.offsets_into(&mut q);
         // ω from L with the inertia of the new orientation (module docs).
         let w = angular_velocity(&q, &self.weight, &l);
         for (k, &i) in self.particles.iter().enumerate() {
@@ -157,6 +170,7 @@ impl<const D: usize> RigidBody<D> {
         }
         self.velocity = t;
         self.spin = w;
+        (self.q, self.u) = (q, u);
     }
 }
 
