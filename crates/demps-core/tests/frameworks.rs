@@ -241,3 +241,21 @@ fn a_state_of_another_run_is_refused_and_changes_nothing() {
     assert!(err.contains("checkpoint.coupling.particle: is missing"), "{err}");
     assert!(dem.save_state() == dem_before);
 }
+
+/// The names and order of a checkpoint's arrays: a checkpoint written by an
+/// earlier build must still load, so each framework's part keeps its place.
+#[test]
+fn checkpoint_arrays_keep_their_names_and_order() {
+    let names = |s: &Simulation<2>| s.save_state().fields.iter().map(|f| f.name.clone()).collect::<Vec<_>>().join(" ");
+    let base = "sim.time sim.step_count sim.dt particles.position particles.velocity particles.kind particles.density particles.viscosity \
+                particles.pressure particles.number_density particles.free_surface particles.id particles.body ppe.amg.age ppe.amg.first_iterations \
+                ppe.amg.last_iterations ppe.amg.source_row ppe.amg.matrix_row_ptr ppe.amg.matrix_col ppe.amg.matrix_val";
+    assert_eq!(names(&lump_sim(None)), base);
+    let radius = 0.5 * L0 * (2.0 / 3f64.sqrt()).sqrt();
+    let dem = "dem.time dem.step_count dem.position dem.velocity dem.spin dem.contact_key dem.contact_spring_n dem.contact_spring_s dem.contact_xi_n \
+               dem.contact_bonded dem.broken_time dem.broken_ids dem.broken_tension dem.broken_position coupling.particle coupling.apply_forces";
+    assert_eq!(names(&lump_sim(Some((radius, true)))), format!("{base} {dem}"));
+    let mut rigid = solids(&block_2d(5, 4), [0.0; 2], |_| Vector::zero(), Vector([0.0, -9.81]), Scheme::modern());
+    all_one_body(&mut rigid);
+    assert_eq!(names(&rigid), format!("{base} rigid.centroid rigid.orientation rigid.velocity rigid.spin rigid.particles"));
+}
