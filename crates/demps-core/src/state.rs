@@ -4,14 +4,18 @@
 //! everything derived from them) and then given back its state, which is
 //! exactly what the next step depends on beyond the case:
 //!
-//! | prefix | what |
-//! |---|---|
-//! | `sim.` | time, step count, next Δt |
-//! | `particles.` | every particle field, in storage order, with its id |
-//! | `dem.` | grains (x, v, ω), contact histories and bonds, DEM clock, bonds broken but not yet collected |
-//! | `coupling.` | grain → particle links and the DEM-term switch (dem-mps) |
-//! | `rigid.` | each body's centroid, orientation, T, ω and particle indices |
-//! | `ppe.amg.` | the kept AMG hierarchy's schedule and the matrix it was built from (`linalg::ReusedAmg`) |
+//! | prefix | what | saved by |
+//! |---|---|---|
+//! | `sim.` | time, step count, next Δt | here |
+//! | `particles.` | every particle field, in storage order, with its id | here |
+//! | `ppe.amg.` | the kept AMG hierarchy's schedule and the matrix it was built from (`linalg::ReusedAmg`) | here |
+//! | `dem.` | grains (x, v, ω), contact histories and bonds, DEM clock, bonds broken but not yet collected | `dem::checkpoint` |
+//! | `coupling.` | grain → particle links and the DEM-term switch (dem-mps) | `framework::dem_mps` |
+//! | `rigid.` | each body's centroid, orientation, T, ω and particle indices | `framework::rigid` |
+//!
+//! in that order: the solid model's arrays ([`crate::framework::SolidModel::save_state`])
+//! come last. A model writes and reads its arrays through the methods of
+//! [`State`], which name the array in every error.
 //!
 //! Buffers, neighbour and contact candidate lists and preconditioners are
 //! not state: the step rebuilds them from the above (the kept AMG hierarchy
@@ -19,11 +23,7 @@
 //! uninterrupted one bit for bit. Restoring checks every array
 //! against the rebuilt run and names the one that does not fit.
 
-use crate::dem::contact_law::ContactState;
-use crate::dem::{BrokenBond, Dem};
 use crate::error::{input_err, Result};
-use crate::framework::{DemCoupling, RigidBodies, Solids};
-use crate::framework::rigid::Orientation;
 use crate::linalg::CsrMatrix;
 use crate::particles::{Kind, Particles};
 use crate::solver::Simulation;
@@ -67,24 +67,24 @@ pub struct State {
 }
 
 impl State {
-    fn put(&mut self, name: &str, shape: Vec<usize>, values: Values) {
+    pub fn put(&mut self, name: &str, shape: Vec<usize>, values: Values) {
         debug_assert_eq!(shape.iter().product::<usize>(), values.len());
         self.fields.push(Field { name: name.to_string(), shape, values });
     }
-    fn scalar(&mut self, name: &str, x: f64) {
+    pub fn scalar(&mut self, name: &str, x: f64) {
         self.put(name, vec![], Values::F64(vec![x]));
     }
-    fn count(&mut self, name: &str, x: u64) {
+    pub fn count(&mut self, name: &str, x: u64) {
         self.put(name, vec![], Values::U64(vec![x]));
     }
-    fn floats(&mut self, name: &str, v: &[f64]) {
+    pub fn floats(&mut self, name: &str, v: &[f64]) {
         self.put(name, vec![v.len()], Values::F64(v.to_vec()));
     }
-    fn rows<const K: usize>(&mut self, name: &str, v: impl ExactSizeIterator<Item = [f64; K]>) {
+    pub fn rows<const K: usize>(&mut self, name: &str, v: impl ExactSizeIterator<Item = [f64; K]>) {
         let n = v.len();
         self.put(name, vec![n, K], Values::F64(v.flatten().collect()));
     }
-    fn vectors<const D: usize>(&mut self, name: &str, v: &[Vector<D>]) {
+    pub fn vectors<const D: usize>(&mut self, name: &str, v: &[Vector<D>]) {
         self.rows(name, v.iter().map(|x| x.0));
     }
 
@@ -92,7 +92,7 @@ impl State {
         self.fields.iter().find(|f| f.name == name)
     }
 
-    fn field(&self, name: &str) -> Result<&Field> {
+    pub fn field(&self, name: &str) -> Result<&Field> {
         match self.get(name) {
             Some(f) => Ok(f),
             None => input_err(&format!("checkpoint.{name}"), "is missing"),
@@ -101,7 +101,7 @@ impl State {
 
     /// The values of `name`, which must have `shape` and the element type
     /// `pick` accepts (`what` names it in the error).
-    fn array<'a, T>(&'a self, name: &str, shape: &[usize], what: &str, pick: impl Fn(&'a Values) -> Option<&'a [T]>) -> Result<&'a [T]> {
+    pub fn array<'a, T>(&'a self, name: &str, shape: &[usize], what: &str, pick: impl Fn(&'a Values) -> Option<&'a [T]>) -> Result<&'a [T]> {
         let f = self.field(name)?;
         check_shape(f, shape)?;
         match pick(&f.values) {
@@ -109,34 +109,34 @@ impl State {
             None => input_err(&format!("checkpoint.{name}"), format!("is not an array of {what}")),
         }
     }
-    fn f64s(&self, name: &str, shape: &[usize]) -> Result<&[f64]> {
+    pub fn f64s(&self, name: &str, shape: &[usize]) -> Result<&[f64]> {
         self.array(name, shape, "float64", |v| if let Values::F64(x) = v { Some(x) } else { None })
     }
-    fn u64s(&self, name: &str, shape: &[usize]) -> Result<&[u64]> {
+    pub fn u64s(&self, name: &str, shape: &[usize]) -> Result<&[u64]> {
         self.array(name, shape, "uint64", |v| if let Values::U64(x) = v { Some(x) } else { None })
     }
-    fn u32s(&self, name: &str, shape: &[usize]) -> Result<&[u32]> {
+    pub fn u32s(&self, name: &str, shape: &[usize]) -> Result<&[u32]> {
         self.array(name, shape, "uint32", |v| if let Values::U32(x) = v { Some(x) } else { None })
     }
-    fn u8s(&self, name: &str, shape: &[usize]) -> Result<&[u8]> {
+    pub fn u8s(&self, name: &str, shape: &[usize]) -> Result<&[u8]> {
         self.array(name, shape, "uint8", |v| if let Values::U8(x) = v { Some(x) } else { None })
     }
-    fn f64_at(&self, name: &str) -> Result<f64> {
+    pub fn f64_at(&self, name: &str) -> Result<f64> {
         Ok(self.f64s(name, &[])?[0])
     }
-    fn u64_at(&self, name: &str) -> Result<u64> {
+    pub fn u64_at(&self, name: &str) -> Result<u64> {
         Ok(self.u64s(name, &[])?[0])
     }
     /// Length of the first axis of `name` (arrays whose length is state,
     /// such as the contact list).
-    fn rows_of(&self, name: &str) -> Result<usize> {
+    pub fn rows_of(&self, name: &str) -> Result<usize> {
         Ok(self.field(name)?.shape.first().copied().unwrap_or(0))
     }
-    fn vectors_of<const D: usize>(&self, name: &str, n: usize) -> Result<Vec<Vector<D>>> {
+    pub fn vectors_of<const D: usize>(&self, name: &str, n: usize) -> Result<Vec<Vector<D>>> {
         let v = self.f64s(name, &[n, D])?;
         Ok(v.chunks_exact(D).map(|c| Vector(std::array::from_fn(|k| c[k]))).collect())
     }
-    fn rows_array<const K: usize>(&self, name: &str, n: usize) -> Result<Vec<[f64; K]>> {
+    pub fn rows_array<const K: usize>(&self, name: &str, n: usize) -> Result<Vec<[f64; K]>> {
         let v = self.f64s(name, &[n, K])?;
         Ok(v.chunks_exact(K).map(|c| std::array::from_fn(|k| c[k])).collect())
     }
@@ -198,112 +198,6 @@ impl<const D: usize> Particles<D> {
     }
 }
 
-impl<const D: usize> Dem<D> {
-    /// The DEM's state (see the module docs).
-    pub fn save_state(&self, s: &mut State) {
-        let g = &self.grains;
-        s.scalar("dem.time", self.time);
-        s.count("dem.step_count", self.step_count);
-        s.vectors("dem.position", &g.pos);
-        s.vectors("dem.velocity", &g.vel);
-        s.rows("dem.spin", g.spin.iter().copied());
-        let c = &self.contacts;
-        s.put("dem.contact_key", vec![c.len()], Values::U64(c.iter().map(|c| c.key).collect()));
-        s.floats("dem.contact_spring_n", &c.iter().map(|c| c.spring_n).collect::<Vec<_>>());
-        s.rows("dem.contact_spring_s", c.iter().map(|c| c.spring_s.0));
-        s.floats("dem.contact_xi_n", &c.iter().map(|c| c.xi_n).collect::<Vec<_>>());
-        s.put("dem.contact_bonded", vec![c.len()], Values::U8(c.iter().map(|c| c.bonded as u8).collect()));
-        let b = &self.broken;
-        s.floats("dem.broken_time", &b.iter().map(|b| b.time).collect::<Vec<_>>());
-        s.put("dem.broken_ids", vec![b.len(), 2], Values::U32(b.iter().flat_map(|b| [b.ids.0, b.ids.1]).collect()));
-        s.floats("dem.broken_tension", &b.iter().map(|b| b.tension).collect::<Vec<_>>());
-        s.vectors("dem.broken_position", &b.iter().map(|b| b.position).collect::<Vec<_>>());
-    }
-
-    /// Give a DEM rebuilt from its case the state `s` (see the module docs).
-    pub fn restore_state(&mut self, s: &State) -> Result<()> {
-        let n = self.grains.len();
-        let pos = s.vectors_of("dem.position", n)?;
-        let vel = s.vectors_of("dem.velocity", n)?;
-        let spin = s.rows_array::<3>("dem.spin", n)?;
-        let m = s.rows_of("dem.contact_key")?;
-        let key = s.u64s("dem.contact_key", &[m])?;
-        let spring_n = s.f64s("dem.contact_spring_n", &[m])?;
-        let spring_s: Vec<Vector<D>> = s.vectors_of("dem.contact_spring_s", m)?;
-        let xi_n = s.f64s("dem.contact_xi_n", &[m])?;
-        let bonded = s.u8s("dem.contact_bonded", &[m])?;
-        if key.windows(2).any(|w| w[0] >= w[1]) {
-            return input_err("checkpoint.dem.contact_key", "is not sorted by pair");
-        }
-        let contacts = (0..m).map(|k| ContactState { key: key[k], spring_n: spring_n[k], spring_s: spring_s[k], xi_n: xi_n[k], bonded: bonded[k] != 0 }).collect();
-        let nb = s.rows_of("dem.broken_time")?;
-        let bt = s.f64s("dem.broken_time", &[nb])?;
-        let bi = s.u32s("dem.broken_ids", &[nb, 2])?;
-        let bf = s.f64s("dem.broken_tension", &[nb])?;
-        let bp: Vec<Vector<D>> = s.vectors_of("dem.broken_position", nb)?;
-        self.time = s.f64_at("dem.time")?;
-        self.step_count = s.u64_at("dem.step_count")?;
-        (self.grains.pos, self.grains.vel, self.grains.spin) = (pos, vel, spin);
-        self.contacts = contacts;
-        self.broken = (0..nb).map(|k| BrokenBond { time: bt[k], ids: (bi[2 * k], bi[2 * k + 1]), tension: bf[k], position: bp[k] }).collect();
-        Ok(())
-    }
-}
-
-impl<const D: usize> DemCoupling<D> {
-    fn save(&self, s: &mut State) {
-        self.dem.save_state(s);
-        s.put("coupling.particle", vec![self.particle.len()], Values::U32(self.particle.clone()));
-        s.put("coupling.apply_forces", vec![], Values::U8(vec![self.apply_forces as u8]));
-    }
-    fn restore(&mut self, s: &State, n_particles: usize) -> Result<()> {
-        let particle = s.u32s("coupling.particle", &[self.particle.len()])?;
-        if let Some(&i) = particle.iter().find(|&&i| i as usize >= n_particles) {
-            return input_err("checkpoint.coupling.particle", format!("{i} is not a particle index"));
-        }
-        let apply = s.u8s("coupling.apply_forces", &[])?[0];
-        self.dem.restore_state(s)?;
-        self.particle = particle.to_vec();
-        self.apply_forces = apply != 0;
-        Ok(())
-    }
-}
-
-impl<const D: usize> RigidBodies<D> {
-    fn save(&self, s: &mut State) {
-        let b = &self.bodies;
-        s.vectors("rigid.centroid", &b.iter().map(|b| b.centroid).collect::<Vec<_>>());
-        s.rows("rigid.orientation", b.iter().map(|b| b.orientation.0));
-        s.vectors("rigid.velocity", &b.iter().map(|b| b.velocity).collect::<Vec<_>>());
-        s.rows("rigid.spin", b.iter().map(|b| b.spin));
-        let idx: Vec<u32> = b.iter().flat_map(|b| b.particles.iter().copied()).collect();
-        s.put("rigid.particles", vec![idx.len()], Values::U32(idx));
-    }
-    fn restore(&mut self, s: &State, n_particles: usize) -> Result<()> {
-        let nb = self.bodies.len();
-        let centroid = s.vectors_of::<D>("rigid.centroid", nb)?;
-        let orientation = s.rows_array::<4>("rigid.orientation", nb)?;
-        let velocity = s.vectors_of::<D>("rigid.velocity", nb)?;
-        let spin = s.rows_array::<3>("rigid.spin", nb)?;
-        let total = self.bodies.iter().map(|b| b.particles.len()).sum();
-        let idx = s.u32s("rigid.particles", &[total])?;
-        if let Some(&i) = idx.iter().find(|&&i| i as usize >= n_particles) {
-            return input_err("checkpoint.rigid.particles", format!("{i} is not a particle index"));
-        }
-        let mut at = 0;
-        for (k, b) in self.bodies.iter_mut().enumerate() {
-            b.centroid = centroid[k];
-            b.orientation = Orientation(orientation[k]);
-            b.velocity = velocity[k];
-            b.spin = spin[k];
-            let m = b.particles.len();
-            b.particles.copy_from_slice(&idx[at..at + m]);
-            at += m;
-        }
-        Ok(())
-    }
-}
-
 impl<const D: usize> Simulation<D> {
     /// The run's state (see the module docs).
     pub fn save_state(&self) -> State {
@@ -313,11 +207,7 @@ impl<const D: usize> Simulation<D> {
         s.scalar("sim.dt", self.dt);
         self.particles.save(&mut s);
         self.save_amg(&mut s);
-        match &self.solids {
-            Solids::None => {}
-            Solids::Dem(c) => c.save(&mut s),
-            Solids::Rigid(b) => b.save(&mut s),
-        }
+        self.solids.save_state(&mut s);
         s
     }
 
@@ -333,11 +223,8 @@ impl<const D: usize> Simulation<D> {
         let mut particles = self.particles.clone();
         particles.restore(s)?;
         let amg = restore_amg(s, n)?;
-        match &mut self.solids {
-            Solids::None => {}
-            Solids::Dem(c) => c.restore(s, n)?,
-            Solids::Rigid(b) => b.restore(s, n)?,
-        }
+        // The model checks all its arrays before it takes any.
+        self.solids.restore_state(s, n)?;
         self.particles = particles;
         (self.time, self.step_count, self.dt) = (time, steps, dt);
         self.invalidate_neighbours();

@@ -3,7 +3,7 @@
 //! term off, or with no contact touching, is the two-fluid step bit for bit.
 
 use demps_core::dem::{ContactMaterial, Dem, DemParams, Grains, WallDisks};
-use demps_core::framework::{DemCoupling, RigidBodies, Solids};
+use demps_core::framework::{DemCoupling, RigidBodies};
 use demps_core::*;
 
 const L0: f64 = 0.01;
@@ -54,7 +54,7 @@ fn pair_distances<const D: usize>(s: &Simulation<D>) -> Vec<f64> {
 fn all_one_body<const D: usize>(s: &mut Simulation<D>) {
     let n = s.particles.len() as u32;
     let b = RigidBodies::new(vec![(0..n).collect()], &s.particles).unwrap();
-    s.set_solids(Solids::Rigid(b));
+    s.set_solids(b);
 }
 
 fn free_fall_keeps_the_shape<const D: usize>(sites: &[[i32; D]]) {
@@ -86,10 +86,10 @@ fn spin_keeps_angular_momentum<const D: usize>(sites: &[[i32; D]], w: [f64; 3]) 
     let spin = move |x: Vector<D>| demps_core::dem::kinematics::spin_cross(&w, &(x - c));
     let mut s = solids(sites, [0.0; D], spin, Vector::zero(), Scheme::modern());
     all_one_body(&mut s);
-    let Solids::Rigid(b) = &s.solids else { unreachable!() };
+    let b = s.solid_model::<RigidBodies<D>>().unwrap();
     let l0 = b.bodies[0].angular_momentum();
     s.advance(0.5, None, None, |_| {}).unwrap();
-    let Solids::Rigid(b) = &s.solids else { unreachable!() };
+    let b = s.solid_model::<RigidBodies<D>>().unwrap();
     let l1 = b.bodies[0].angular_momentum();
     let norm = l0.iter().map(|x| x * x).sum::<f64>().sqrt();
     let err = (0..3).map(|k| (l1[k] - l0[k]).powi(2)).sum::<f64>().sqrt() / norm;
@@ -157,7 +157,7 @@ fn lump_sim(dem: Option<(f64, bool)>) -> Simulation<2> {
         dem.bond_touching(1e-3);
         let mut c = DemCoupling::new(dem, (0..n as u32).collect(), &s.particles).unwrap();
         c.apply_forces = apply;
-        s.set_solids(Solids::Dem(Box::new(c)));
+        s.set_solids(c);
     }
     s
 }
@@ -181,7 +181,7 @@ fn dem_mps_without_the_dem_term_is_two_fluid_bit_for_bit() {
     let radius = 0.5 * L0 * (2.0 / 3f64.sqrt()).sqrt();
     // The DEM term switched off: bonds and springs evolve, forces do not act.
     let off = lump_run(Some((radius, false)));
-    let Solids::Dem(c) = &off.solids else { unreachable!() };
+    let c = off.solid_model::<DemCoupling<2>>().unwrap();
     assert_eq!(c.last.bonds, 90, "the lump's bonds are there");
     assert!(same_bits(&two_fluid, &off));
     // Grains too small to touch: the carried sub-steps alone.

@@ -3,7 +3,7 @@
 //! The time loop stays in Rust; Python sees the state between `advance` calls.
 
 use demps_core::scheme::{Gradient, Laplacian, PairDensity, SourceTerm, SurfaceCondition, SurfaceTest};
-use demps_core::framework::{DemCoupling, RigidBodies, Solids};
+use demps_core::framework::{DemCoupling, RigidBodies};
 use demps_core::{Kind, Params, PhaseTimes, Particles, PpeParams, Preconditioner, Scheme, Simulation as Sim, StepStats, TimeParams, Vector};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyArrayMethods};
 use pyo3::create_exception;
@@ -390,7 +390,7 @@ impl Simulation {
             let index = storage_index(s);
             let groups = bodies.iter().map(|b| b.iter().map(|&id| index.get(id as usize).copied().ok_or_else(|| PyValueError::new_err(format!("rigid.bodies: no particle {id}")))).collect::<PyResult<Vec<u32>>>()).collect::<PyResult<Vec<_>>>()?;
             let b = RigidBodies::new(groups, &s.particles).map_err(|e| PyValueError::new_err(e.to_string()))?;
-            s.set_solids(Solids::Rigid(b));
+            s.set_solids(b);
             Ok(())
         })
     }
@@ -404,41 +404,41 @@ impl Simulation {
     /// Whether the DEM contact forces act on the solids (dem-mps only).
     #[getter]
     fn dem_forces(&self) -> PyResult<bool> {
-        on_dim!(&self.inner, s => Ok(coupling(&s.solids)?.apply_forces))
+        on_dim!(&self.inner, s => Ok(coupling(s)?.apply_forces))
     }
     #[setter]
     fn set_dem_forces(&mut self, on: bool) -> PyResult<()> {
         on_dim!(&mut self.inner, s => {
-            coupling_mut(&mut s.solids)?.apply_forces = on;
+            coupling_mut(s)?.apply_forces = on;
             Ok(())
         })
     }
 
     /// The DEM contact network now (see `DemSimulation.contacts`).
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        on_dim!(&self.inner, s => dem::contacts_dict(py, &coupling(&s.solids)?.dem))
+        on_dim!(&self.inner, s => dem::contacts_dict(py, &coupling(s)?.dem))
     }
     /// Bonds broken since the last call (see `DemSimulation.take_broken`).
     fn take_broken<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        on_dim!(&mut self.inner, s => dem::broken_dict(py, &mut coupling_mut(&mut s.solids)?.dem))
+        on_dim!(&mut self.inner, s => dem::broken_dict(py, &mut coupling_mut(s)?.dem))
     }
     /// The DEM statistics of the last step.
     #[getter]
     fn dem_last<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        on_dim!(&self.inner, s => dem::stats_dict(py, &coupling(&s.solids)?.last))
+        on_dim!(&self.inner, s => dem::stats_dict(py, &coupling(s)?.last))
     }
     /// Angular velocity of each grain (k, 3), in grain order.
     fn dem_spin<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        on_dim!(&self.inner, s => Ok(dem::array2(py, coupling(&s.solids)?.dem.grains.spin.iter().copied())))
+        on_dim!(&self.inner, s => Ok(dem::array2(py, coupling(s)?.dem.grains.spin.iter().copied())))
     }
     /// The explicit limits the DEM sub-step exceeds, one message each.
     fn stability_warnings(&self) -> PyResult<Vec<String>> {
-        on_dim!(&self.inner, s => Ok(dem::warning_messages(&coupling(&s.solids)?.dem, s.dt)))
+        on_dim!(&self.inner, s => Ok(dem::warning_messages(&coupling(s)?.dem, s.dt)))
     }
     /// Each rigid body: centroid, velocity, spin (3), orientation quaternion (w, x, y, z).
     fn rigid_bodies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
         on_dim!(&self.inner, s => {
-            let Solids::Rigid(b) = &s.solids else { return Err(PyValueError::new_err("the run has no rigid bodies")) };
+            let b = s.solid_model::<RigidBodies<_>>().ok_or_else(|| PyValueError::new_err("the run has no rigid bodies"))?;
             b.bodies.iter().map(|body| {
                 let d = PyDict::new(py);
                 d.set_item("centroid", body.centroid.0.to_vec())?;
@@ -460,18 +460,17 @@ fn storage_index<const D: usize>(s: &Sim<D>) -> Vec<u32> {
     index
 }
 
-fn coupling<const D: usize>(s: &Solids<D>) -> PyResult<&DemCoupling<D>> {
-    match s {
-        Solids::Dem(c) => Ok(c),
-        _ => Err(PyValueError::new_err("the run has no DEM (framework dem-mps)")),
-    }
+/// The run's DEM coupling (framework dem-mps).
+fn coupling<const D: usize>(s: &Sim<D>) -> PyResult<&DemCoupling<D>> {
+    s.solid_model().ok_or_else(no_dem)
 }
 
-fn coupling_mut<const D: usize>(s: &mut Solids<D>) -> PyResult<&mut DemCoupling<D>> {
-    match s {
-        Solids::Dem(c) => Ok(c),
-        _ => Err(PyValueError::new_err("the run has no DEM (framework dem-mps)")),
-    }
+fn coupling_mut<const D: usize>(s: &mut Sim<D>) -> PyResult<&mut DemCoupling<D>> {
+    s.solid_model_mut().ok_or_else(no_dem)
+}
+
+fn no_dem() -> PyErr {
+    PyValueError::new_err("the run has no DEM (framework dem-mps)")
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -509,7 +508,7 @@ fn attach_dem<const D: usize>(
     let bonds = d.bond_touching(bond_tolerance);
     debug_assert_eq!(d.grains.len(), n);
     let c = DemCoupling::new(d, at, &s.particles).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    s.set_solids(Solids::Dem(Box::new(c)));
+    s.set_solids(c);
     Ok(bonds)
 }
 

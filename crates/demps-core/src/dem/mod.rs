@@ -10,7 +10,9 @@
 //! | candidate contacts with skin, history, incidence | [`pairs`] |
 //! | sub-cycled symplectic integrator, bond log, stability guard | [`system`] |
 //! | rotation in 2D and 3D from one source | [`kinematics`] |
+//! | the DEM's part of a checkpoint (`dem.` arrays) | [`checkpoint`] |
 
+pub mod checkpoint;
 pub mod contact_law;
 pub mod grains;
 pub mod kinematics;

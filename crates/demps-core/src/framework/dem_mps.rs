@@ -8,9 +8,11 @@
 //! force enters its momentum equation as f_col = F/V per unit volume. With
 //! no contact force acting, the result is the two-fluid step bit for bit.
 
+use super::{SolidModel, StepView};
 use crate::dem::{Dem, DemStats};
 use crate::error::{input_err, Result};
 use crate::particles::{Kind, Particles};
+use crate::state::{State, Values};
 use crate::vector::Vector;
 
 pub struct DemCoupling<const D: usize> {
@@ -44,8 +46,17 @@ impl<const D: usize> DemCoupling<D> {
         }
         Ok(DemCoupling { dem, particle, last: DemStats::default(), apply_forces: true, end: vec![], end_velocity: vec![] })
     }
+}
 
-    pub fn after_step(&mut self, p: &mut Particles<D>, start: &[Vector<D>], dt: f64) -> Result<()> {
+impl<const D: usize> SolidModel<D> for DemCoupling<D> {
+    fn name(&self) -> &'static str {
+        "dem"
+    }
+
+    /// The grains start the step at r^n and are carried to the MPS step's
+    /// end, with the contacts sub-cycled on top ([`Dem::step_carried`]).
+    fn after_step(&mut self, s: &mut StepView<'_, D>) -> Result<()> {
+        let (p, start) = (&mut *s.particles, s.start_pos);
         let g = &mut self.dem.grains;
         self.end.clear();
         self.end_velocity.clear();
@@ -55,12 +66,40 @@ impl<const D: usize> DemCoupling<D> {
             self.end.push(p.pos[i]);
             self.end_velocity.push(p.vel[i]);
         }
-        self.last = self.dem.step_carried(dt, &self.end, &self.end_velocity, self.apply_forces)?;
+        self.last = self.dem.step_carried(s.dt, &self.end, &self.end_velocity, self.apply_forces)?;
         let g = &self.dem.grains;
         for (k, &i) in self.particle.iter().enumerate() {
             p.pos[i as usize] = g.pos[k];
             p.vel[i as usize] = g.vel[k];
         }
+        Ok(())
+    }
+
+    fn contact_updates(&self) -> u64 {
+        self.last.contact_updates
+    }
+
+    fn renumber(&mut self, new_index: &[u32]) {
+        self.particle.iter_mut().for_each(|i| *i = new_index[*i as usize]);
+    }
+
+    /// The DEM's arrays (`dem.`, [`Dem::save_state`]), then the grain →
+    /// particle links and the DEM-term switch (`coupling.`).
+    fn save_state(&self, s: &mut State) {
+        self.dem.save_state(s);
+        s.put("coupling.particle", vec![self.particle.len()], Values::U32(self.particle.clone()));
+        s.put("coupling.apply_forces", vec![], Values::U8(vec![self.apply_forces as u8]));
+    }
+
+    fn restore_state(&mut self, s: &State, n_particles: usize) -> Result<()> {
+        let particle = s.u32s("coupling.particle", &[self.particle.len()])?;
+        if let Some(&i) = particle.iter().find(|&&i| i as usize >= n_particles) {
+            return input_err("checkpoint.coupling.particle", format!("{i} is not a particle index"));
+        }
+        let apply = s.u8s("coupling.apply_forces", &[])?[0];
+        self.dem.restore_state(s)?;
+        self.particle = particle.to_vec();
+        self.apply_forces = apply != 0;
         Ok(())
     }
 }

@@ -1,13 +1,26 @@
-//! Solid frameworks (DESIGN §2): what acts on the solid-phase particles
-//! (`Kind::Solid`) once the MPS step has moved them as a fluid of their own
-//! density and viscosity. Each framework is the MPS step composed with one
-//! of these:
+//! Solid frameworks (docs/physics.md §16): what acts on the solid-phase
+//! particles (`Kind::Solid`), which the MPS step moves as a fluid of their
+//! own density and viscosity. Each framework is the MPS step composed with
+//! one [`SolidModel`]:
 //!
-//! | framework | after the MPS step | module |
+//! | framework | what the model does | module |
 //! |---|---|---|
-//! | `two-fluid` | nothing: phases interact through pressure and viscosity only (paper eqs 1–7, 14–16) | — |
-//! | `dem-mps` | DEM contacts sub-cycled over the step on top of the MPS motion (eqs 21–24) | [`dem_mps`] |
-//! | `rigid` | each body's particles projected onto a rigid motion (Koshizuka, Nobe & Oka 1998) | [`rigid`] |
+//! | `fluid`, `two-fluid` | nothing ([`NoSolids`]): phases interact through pressure and viscosity only (paper eqs 1–7, 14–16) | — |
+//! | `dem-mps` | after the step: DEM contacts sub-cycled over the step on top of the MPS motion (eqs 21–24) | [`dem_mps`] |
+//! | `rigid` | after the step: each body's particles projected onto a rigid motion (Koshizuka, Nobe & Oka 1998) | [`rigid`] |
+//!
+//! The hooks of one step, in the order the integrator calls them
+//! (`solver` module docs):
+//!
+//! 1. [`SolidModel::before_explicit`] at r^n, u^n, before the viscous term;
+//! 2. [`SolidModel::add_acceleration`] after the viscous term, before u*, r*;
+//! 3. [`SolidModel::before_pressure`] at u*, r* with n* and the surface flags, before the source and matrix;
+//! 4. [`SolidModel::after_pressure`] with the new pressure, before the correction;
+//! 5. [`SolidModel::after_step`] after the correction and shifting, before the clock advances.
+//!
+//! A model also keeps its particle indices through a reordering of the
+//! storage ([`SolidModel::renumber`]) and saves and restores its own part of
+//! the state ([`SolidModel::save_state`], after every other part).
 
 pub mod dem_mps;
 pub mod rigid;
@@ -16,48 +29,112 @@ pub use dem_mps::DemCoupling;
 pub use rigid::{RigidBodies, RigidBody};
 
 use crate::error::Result;
+use crate::neighbour::NeighbourList;
+use crate::params::Params;
 use crate::particles::Particles;
+use crate::state::State;
 use crate::vector::Vector;
+use std::any::Any;
 
-/// The solid model of a run.
-#[derive(Default)]
-pub enum Solids<const D: usize> {
-    /// `fluid` and `two-fluid`.
-    #[default]
-    None,
-    Dem(Box<DemCoupling<D>>),
-    Rigid(RigidBodies<D>),
+/// What a hook sees of the step. A hook may change any particle field; a
+/// model that changes positions between the hooks must keep within the
+/// neighbour list's skin (the operators use the list as it is).
+pub struct StepView<'a, const D: usize> {
+    pub particles: &'a mut Particles<D>,
+    /// The list the step's operators use: every pair within the largest
+    /// radius + skin at or near the current positions (at r^n for hooks 1–2,
+    /// r* for 3–4; at hook 5 the correction and shifting have moved the
+    /// particles since).
+    pub neighbours: &'a NeighbourList<D>,
+    /// r^n and u^n, where the step started.
+    pub start_pos: &'a [Vector<D>],
+    pub start_vel: &'a [Vector<D>],
+    pub params: &'a Params<D>,
+    /// Time at the start of the step, and the step's length [s].
+    pub time: f64,
+    pub dt: f64,
 }
 
-impl<const D: usize> Solids<D> {
-    /// Act on the solid particles at the end of an MPS step of length `dt`
-    /// that started from `start` (the positions r^n of every particle).
-    pub fn after_step(&mut self, p: &mut Particles<D>, start: &[Vector<D>], dt: f64) -> Result<()> {
-        match self {
-            Solids::None => Ok(()),
-            Solids::Dem(c) => c.after_step(p, start, dt),
-            Solids::Rigid(b) => {
-                b.after_step(p, dt);
-                Ok(())
-            }
-        }
+/// A solid model: what a framework does in the MPS step. Every hook does
+/// nothing unless the model says otherwise. A hook's error ends the step:
+/// at hooks 1–4 the particles are put back at r^n, u^n and the clock stays
+/// (a field other than r and u that a hook changed is the model's to put
+/// back); at hook 5 the step ends as it is, so that the run's clock and the
+/// failure agree.
+pub trait SolidModel<const D: usize>: AsAny + Send + Sync {
+    /// The name the binding reports ("none", "dem", "rigid").
+    fn name(&self) -> &'static str;
+
+    /// Installed on a run (`Simulation::set_solids`): mark in the particles
+    /// what the MPS step must know of the model (rigid: `Particles::body`).
+    fn attach(&mut self, _p: &mut Particles<D>) {}
+
+    /// Hook 1, at r^n, u^n: e.g. change a viscosity or a density.
+    fn before_explicit(&mut self, _s: &mut StepView<'_, D>) -> Result<()> {
+        Ok(())
+    }
+
+    /// Hook 2: add a force per unit mass to `acc`, the explicit-stage
+    /// acceleration (the viscous term; gravity is added after).
+    fn add_acceleration(&mut self, _s: &mut StepView<'_, D>, _acc: &mut [Vector<D>]) -> Result<()> {
+        Ok(())
+    }
+
+    /// Hook 3, at u*, r*: before the PPE's source and matrix.
+    fn before_pressure(&mut self, _s: &mut StepView<'_, D>) -> Result<()> {
+        Ok(())
+    }
+
+    /// Hook 4: the pressure is solved, the correction not yet applied.
+    fn after_pressure(&mut self, _s: &mut StepView<'_, D>) -> Result<()> {
+        Ok(())
+    }
+
+    /// Hook 5: the MPS step is done (u^{n+1}, r^{n+1} of the fluid).
+    fn after_step(&mut self, _s: &mut StepView<'_, D>) -> Result<()> {
+        Ok(())
+    }
+
+    /// DEM pair evaluations of the last step (`StepStats::dem_contact_updates`).
+    fn contact_updates(&self) -> u64 {
+        0
     }
 
     /// The particles were reordered: particle `old` is now at `new_index[old]`.
-    pub fn renumber(&mut self, new_index: &[u32]) {
-        let map = |v: &mut Vec<u32>| v.iter_mut().for_each(|i| *i = new_index[*i as usize]);
-        match self {
-            Solids::None => {}
-            Solids::Dem(c) => map(&mut c.particle),
-            Solids::Rigid(b) => b.bodies.iter_mut().for_each(|body| map(&mut body.particles)),
-        }
-    }
+    fn renumber(&mut self, _new_index: &[u32]) {}
 
-    pub fn name(&self) -> &'static str {
-        match self {
-            Solids::None => "none",
-            Solids::Dem(_) => "dem",
-            Solids::Rigid(_) => "rigid",
-        }
+    /// Append the model's arrays to the state (`crate::state`).
+    fn save_state(&self, _s: &mut State) {}
+
+    /// Take the model's arrays from `s`, checked against the model rebuilt
+    /// from the case and a run of `n_particles`; nothing changes on error.
+    fn restore_state(&mut self, _s: &State, _n_particles: usize) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// The model as `Any`, so that a caller that knows a framework reaches its
+/// own type (`Simulation::solid_model`). Implemented for every type.
+pub trait AsAny: Any {
+    fn as_any(&self) -> &dyn Any;
+    fn as_any_mut(&mut self) -> &mut dyn Any;
+}
+
+impl<T: Any> AsAny for T {
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
+    }
+}
+
+/// No solid model: the frameworks `fluid` and `two-fluid`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoSolids;
+
+impl<const D: usize> SolidModel<D> for NoSolids {
+    fn name(&self) -> &'static str {
+        "none"
     }
 }

@@ -1,5 +1,5 @@
 //! Passively moving rigid bodies in the MPS step (Koshizuka, Nobe & Oka
-//! 1998; DESIGN §3.4).
+//! 1998; docs/physics.md §16.3).
 //!
 //! The body's particles take part in the MPS step as fluid of the body's
 //! density. Then, per body, with m_k = ρ_k V and q_k the particle's offset
@@ -15,9 +15,11 @@
 //! free body keeps its angular momentum exactly (in 3D I changes as the
 //! body turns).
 
+use super::{SolidModel, StepView};
 use crate::dem::kinematics::{moment, spin_cross, Spin};
 use crate::error::{input_err, Result};
-use crate::particles::{Kind, Particles};
+use crate::particles::{Kind, Particles, NO_BODY};
+use crate::state::{State, Values};
 use crate::vector::Vector;
 
 /// A unit quaternion (w, x, y, z): the body's orientation. In 2D it stays
@@ -258,10 +260,71 @@ impl<const D: usize> RigidBodies<D> {
         Ok(RigidBodies { bodies })
     }
 
-    pub fn after_step(&mut self, p: &mut Particles<D>, dt: f64) {
-        for b in &mut self.bodies {
-            b.after_step(p, dt);
+}
+
+impl<const D: usize> SolidModel<D> for RigidBodies<D> {
+    fn name(&self) -> &'static str {
+        "rigid"
+    }
+
+    /// Each particle's body (`Particles::body`): the viscous term skips the
+    /// pairs within a body.
+    fn attach(&mut self, p: &mut Particles<D>) {
+        p.body.resize(p.len(), NO_BODY);
+        for (k, body) in self.bodies.iter().enumerate() {
+            for &i in &body.particles {
+                p.body[i as usize] = k as u32;
+            }
         }
+    }
+
+    fn after_step(&mut self, s: &mut StepView<'_, D>) -> Result<()> {
+        for b in &mut self.bodies {
+            b.after_step(s.particles, s.dt);
+        }
+        Ok(())
+    }
+
+    fn renumber(&mut self, new_index: &[u32]) {
+        for body in &mut self.bodies {
+            body.particles.iter_mut().for_each(|i| *i = new_index[*i as usize]);
+        }
+    }
+
+    /// Each body's centroid, orientation, T, ω, and the particle indices of
+    /// every body in turn (`rigid.`).
+    fn save_state(&self, s: &mut State) {
+        let b = &self.bodies;
+        s.vectors("rigid.centroid", &b.iter().map(|b| b.centroid).collect::<Vec<_>>());
+        s.rows("rigid.orientation", b.iter().map(|b| b.orientation.0));
+        s.vectors("rigid.velocity", &b.iter().map(|b| b.velocity).collect::<Vec<_>>());
+        s.rows("rigid.spin", b.iter().map(|b| b.spin));
+        let idx: Vec<u32> = b.iter().flat_map(|b| b.particles.iter().copied()).collect();
+        s.put("rigid.particles", vec![idx.len()], Values::U32(idx));
+    }
+
+    fn restore_state(&mut self, s: &State, n_particles: usize) -> Result<()> {
+        let nb = self.bodies.len();
+        let centroid = s.vectors_of::<D>("rigid.centroid", nb)?;
+        let orientation = s.rows_array::<4>("rigid.orientation", nb)?;
+        let velocity = s.vectors_of::<D>("rigid.velocity", nb)?;
+        let spin = s.rows_array::<3>("rigid.spin", nb)?;
+        let total = self.bodies.iter().map(|b| b.particles.len()).sum();
+        let idx = s.u32s("rigid.particles", &[total])?;
+        if let Some(&i) = idx.iter().find(|&&i| i as usize >= n_particles) {
+            return input_err("checkpoint.rigid.particles", format!("{i} is not a particle index"));
+        }
+        let mut at = 0;
+        for (k, b) in self.bodies.iter_mut().enumerate() {
+            b.centroid = centroid[k];
+            b.orientation = Orientation(orientation[k]);
+            b.velocity = velocity[k];
+            b.spin = spin[k];
+            let m = b.particles.len();
+            b.particles.copy_from_slice(&idx[at..at + m]);
+            at += m;
+        }
+        Ok(())
     }
 }
 

@@ -1,141 +1,93 @@
-//! The MPS time step (Koshizuka & Oka 1996; Gotoh et al. 2003, section 2):
+//! The MPS time step (Koshizuka & Oka 1996; Gotoh et al. 2003, section 2)
+//! as a sequence of named phases. `Simulation::step_with` calls them in
+//! order; each is a method of the integrator that hands the particle arrays
+//! and what it reads to a function of `phases` (or to the pressure solver),
+//! and the solid model's hooks ([`crate::framework::SolidModel`]) run
+//! between them:
 //!
-//! 1. explicit stage: viscosity + gravity → u*, r*            (eqs 6, 10)
-//! 2. particle collisions on u*, r*
-//! 3. n* and free-surface flags                 (weight eq. 13)
-//! 4. pressure Poisson equation, solved by PCG  (Koshizuka & Oka 1996)
-//! 5. pressure correction u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ (eq. 9)
-//! 6. particle shifting, when the scheme asks for it
-//! 7. the solid framework on the solid particles ([`crate::framework`])
+//! | phase | what | code |
+//! |---|---|---|
+//! | start | storage reordered (every `reorder_interval` steps), neighbour list at r^n, r^n and u^n kept | `start_step`, `neighbours.rs` |
+//! | | hook 1 `before_explicit` | |
+//! | 1. predict | explicit stage: viscosity (eq. 10), hook 2 `add_acceleration`, gravity → u*, r* (eq. 6); neighbour list at r* | `predict`, `phases::viscosity`, `phases::predict` |
+//! | 2. collide | particle collisions on u*, r* (Koshizuka et al. 1998) | `collide`, `phases::collide` |
+//! | 3. detect surface | n* (weight eq. 13) and the free-surface flags | `detect_surface`, `phases::detect_surface` |
+//! | | hook 3 `before_pressure` | |
+//! | 4. solve pressure | source and matrix, preconditioner, PCG and its fallback (K&O 1996) | `solve_pressure`, `pressure.rs` |
+//! | | hook 4 `after_pressure` | |
+//! | 5. correct | u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ (eq. 9) | `correct`, `phases::correct` |
+//! | 6. shift | particle shifting, when the scheme asks for it | `shift`, `phases::shift` |
+//! | 7. solids | hook 5 `after_step` (DEM contacts, rigid projection) | [`crate::framework`] |
+//! | 8. finish | clock, lost spray, state checks, Courant number, next Δt | `finish`, `timestep.rs` |
+//!
+//! A step whose pressure solve fails, or whose hooks 1–4 fail, is undone:
+//! the particles go back to r^n, u^n and the clock stays. Every phase
+//! reads and writes flat per-particle arrays and named work buffers
+//! (`Workspace`), one meaning each, sized once and reused.
 //!
 //! [`Simulation::step`] is a function of the particle state and the
-//! parameters alone: the workspace only holds buffers, so a restarted run
-//! repeats an uninterrupted one bit for bit.
+//! parameters alone: the work buffers only hold values within a step, so a
+//! restarted run repeats an uninterrupted one bit for bit.
+
+mod neighbours;
+mod phases;
+mod pressure;
+mod stats;
+mod timestep;
+
+pub use stats::{PhaseTimes, StepStats};
 
 use crate::error::{check_lengths, input_err, Error, Result};
-use crate::framework::Solids;
-use crate::linalg::{Ic0, Jacobi, Pcg, Preconditioner, ReusedAmg, SolveStats};
-use crate::mps::collision::collision_impulses;
+use crate::framework::{NoSolids, SolidModel, StepView};
+use crate::mps::ghost::GhostReference;
 use crate::mps::kernel::{higher_order_laplacian_coeff, LatticeReference};
-use crate::mps::operators::{apply_correction, gradient_correction, minimum_neighbour_pressure, number_density, number_density_rate, pressure_gradient, viscous_acceleration};
-use crate::mps::ghost::{outward_normals, GhostReference, GradientGhosts};
-use crate::mps::ppe::{LaplacianWeights, PpeInput, PressureSystem};
-use crate::mps::shifting::shift_displacements;
-use crate::mps::source::{mixed_source, number_density_source};
-use crate::mps::surface::{flag_by_asymmetry, flag_by_number_density};
-use crate::neighbour::NeighbourList;
-use crate::params::{Params, Preconditioner as PrecondKind};
-use crate::particles::{Kind, Particles};
-use crate::scheme::{Laplacian, SourceTerm, SurfaceCondition, SurfaceTest};
+use crate::mps::operators::number_density;
+use crate::mps::ppe::LaplacianWeights;
+use crate::params::Params;
+use crate::particles::Particles;
+use crate::scheme::{Laplacian, SurfaceCondition};
 use crate::vector::Vector;
+use neighbours::NeighbourCache;
+use pressure::{PressureInput, PressureSolver, Solved};
 use rayon::prelude::*;
+use stats::{Phase, Stopwatch};
+use timestep::{CourantExceeded, StepControl};
 
-/// Wall time [s] of the phases of one step (or a sum over steps), for the
-/// benchmarks: measured with `Instant`, a few tens of nanoseconds each.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PhaseTimes {
-    /// Neighbour list builds (at r^n, and at r* when the skin is exceeded).
-    pub neighbours: f64,
-    /// Viscosity, advection, collisions, number density, surface test,
-    /// pressure gradient and correction, shifting.
-    pub operators: f64,
-    /// Source term and matrix assembly.
-    pub ppe_assembly: f64,
-    /// Preconditioner set-up (IC(0) factorisation).
-    pub ppe_preconditioner: f64,
-    /// Preconditioned CG iterations.
-    pub ppe_solve: f64,
-    /// The solid framework (DEM sub-steps, rigid projection).
-    pub solids: f64,
-    /// State checks, lost spray, Courant number.
-    pub other: f64,
+/// r^n and u^n: the solid model starts from r^n, and a failed step is
+/// undone from them.
+#[derive(Default)]
+struct Start<const D: usize> {
+    pos: Vec<Vector<D>>,
+    vel: Vec<Vector<D>>,
 }
 
-impl PhaseTimes {
-    pub fn add(&mut self, o: &PhaseTimes) {
-        self.neighbours += o.neighbours;
-        self.operators += o.operators;
-        self.ppe_assembly += o.ppe_assembly;
-        self.ppe_preconditioner += o.ppe_preconditioner;
-        self.ppe_solve += o.ppe_solve;
-        self.solids += o.solids;
-        self.other += o.other;
-    }
-    pub fn total(&self) -> f64 {
-        self.neighbours + self.operators + self.ppe_assembly + self.ppe_preconditioner + self.ppe_solve + self.solids + self.other
-    }
-}
-
-/// Lap timer over the phases of a step.
-struct Laps(std::time::Instant);
-
-impl Laps {
-    /// Seconds since the last lap (or the start).
-    fn lap(&mut self) -> f64 {
-        let now = std::time::Instant::now();
-        let dt = (now - self.0).as_secs_f64();
-        self.0 = now;
-        dt
-    }
-}
-
-/// What one step did, for diagnostics and progress output.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepStats {
-    /// Time at the end of the step [s].
-    pub time: f64,
-    pub dt: f64,
-    /// Δt max|u| / l0 at the end of the step.
-    pub courant: f64,
-    pub max_speed: f64,
-    pub ppe: SolveStats,
-    pub n_free_surface: usize,
-    /// Particles that left the domain above `escape_height` in this step.
-    pub n_lost: usize,
-    /// The neighbour list had to be rebuilt at r* (skin exceeded).
-    pub rebuilt_at_prediction: bool,
-    /// The PPE solve missed its tolerance and was solved again by the
-    /// fallback (Jacobi, zero start, 10x the iterations); `ppe` is that solve.
-    pub ppe_fallback: bool,
-    pub phases: PhaseTimes,
-    /// DEM pair evaluations in the step (dem-mps).
-    pub dem_contact_updates: u64,
-}
-
-/// Scratch buffers of the step: sized once, reused, never part of the state.
+/// The work buffers of the step, one meaning each: sized once (on first
+/// use), reused, never part of the state.
 #[derive(Default)]
 struct Workspace<const D: usize> {
-    nl: NeighbourList<D>,
-    /// Positions the list was built at, and whether it still lists every
-    /// present particle (a particle lost or the storage reordered since
-    /// voids it). The list holds every pair within re + skin at `nl_at`, so
-    /// it serves, unchanged, every later position while no particle has
-    /// moved more than half the skin: the rows are sorted and the operators
-    /// skip pairs beyond their radius, so the results are those of a fresh
-    /// list, bit for bit, and the list is no part of the state.
-    nl_at: Vec<Vector<D>>,
-    nl_valid: bool,
-    /// r^n and u^n: the solid framework starts from r^n, and a step whose
-    /// pressure solve fails is undone from them.
-    pos_old: Vec<Vector<D>>,
-    vel_old: Vec<Vector<D>>,
+    start: Start<D>,
+    /// Explicit-stage acceleration: the viscous term and the solid model's
+    /// forces (gravity is added in the update).
     acc: Vec<Vector<D>>,
-    /// Dn/Dt (mixed source), then p̂ (gradient): never needed at once.
-    scalar: Vec<f64>,
-    correction: Vec<[Vector<D>; D]>,
+    /// Collision velocity change Δu.
+    collision_du: Vec<Vector<D>>,
+    /// Dn/Dt of the mixed source.
+    dn_dt: Vec<f64>,
+    /// p̂_i, the smallest pressure around i (gradient).
+    p_hat: Vec<f64>,
     /// Outward normals of the surface particles (ghost condition only).
     normal: Vec<Vector<D>>,
-    system: PressureSystem,
-    pcg: Pcg,
-    jacobi: Jacobi,
-    ic0: Ic0,
-    amg: ReusedAmg,
+    /// Gradient correction matrices.
+    correction: Vec<[Vector<D>; D]>,
+    /// ⟨∇p⟩_i of the correction.
+    grad_p: Vec<Vector<D>>,
+    /// Shifting displacement δr.
+    shift_dr: Vec<Vector<D>>,
+    /// Morton keys, the new order and its inverse (reordering).
     order_keys: Vec<(u64, u32)>,
     order: Vec<u32>,
     new_index: Vec<u32>,
 }
-
-
 
 pub struct Simulation<const D: usize> {
     pub particles: Particles<D>,
@@ -153,9 +105,40 @@ pub struct Simulation<const D: usize> {
     /// Time step of the next step.
     pub dt: f64,
     pub last: StepStats,
-    /// What acts on the solid phase after the MPS step.
-    pub solids: Solids<D>,
+    /// The solid model of the framework ([`NoSolids`] for fluid and two-fluid).
+    pub solids: Box<dyn SolidModel<D>>,
+    neighbours: NeighbourCache<D>,
+    pressure: PressureSolver,
     ws: Workspace<D>,
+}
+
+/// The lengths [m] and lattice constants a step reads.
+#[derive(Clone, Copy)]
+struct Constants {
+    l0: f64,
+    /// Number-density (and gradient) radius, Laplacian radius.
+    re_n: f64,
+    re_l: f64,
+    n0: f64,
+    /// d/n0 of the gradient and the shifting.
+    d_n0: f64,
+    /// 2d/(λ n0) of the viscous term.
+    lap_coeff: f64,
+}
+
+/// The hooks of the solid model that see the particles alone (hook 2,
+/// `add_acceleration`, also sees the acceleration: `Simulation::predict`).
+#[derive(Clone, Copy)]
+enum Hook {
+    BeforeExplicit,
+    BeforePressure,
+    AfterPressure,
+    AfterStep,
+}
+
+/// What the hooks of the solid model see (`framework::StepView`).
+fn view<'a, const D: usize>(particles: &'a mut Particles<D>, nl: &'a NeighbourCache<D>, start: &'a Start<D>, params: &'a Params<D>, time: f64, dt: f64) -> StepView<'a, D> {
+    StepView { particles, neighbours: &nl.list, start_pos: &start.pos, start_vel: &start.vel, params, time, dt }
 }
 
 impl<const D: usize> Simulation<D> {
@@ -181,7 +164,7 @@ impl<const D: usize> Simulation<D> {
             if !(particles.viscosity[i] >= 0.0 && particles.viscosity[i].is_finite()) {
                 return input_err("viscosity", format!("particle {i}: {} must be >= 0", particles.viscosity[i]));
             }
-            if outside(&particles.pos[i], &params) {
+            if phases::outside(&particles.pos[i], &params) {
                 return input_err("positions", format!("particle {i} at {:?} is outside the domain", particles.pos[i].0));
             }
         }
@@ -216,88 +199,60 @@ impl<const D: usize> Simulation<D> {
             step_count: 0,
             dt,
             last: StepStats::default(),
-            solids: Solids::None,
+            solids: Box::new(NoSolids),
+            neighbours: NeighbourCache::default(),
+            pressure: PressureSolver::default(),
             ws: Workspace::default(),
         };
         sim.initial_number_density();
         Ok(sim)
     }
 
-    /// Install the solid framework (after `new`, before the first step).
-    pub fn set_solids(&mut self, solids: Solids<D>) {
-        let p = &mut self.particles;
-        p.body.clear();
-        if let Solids::Rigid(b) = &solids {
-            p.body.resize(p.len(), crate::particles::NO_BODY);
-            for (k, body) in b.bodies.iter().enumerate() {
-                for &i in &body.particles {
-                    p.body[i as usize] = k as u32;
-                }
-            }
-        }
-        self.solids = solids;
+    /// Install the solid model of the framework (after `new`, before the
+    /// first step).
+    pub fn set_solids(&mut self, mut model: impl SolidModel<D>) {
+        self.particles.body.clear();
+        model.attach(&mut self.particles);
+        self.solids = Box::new(model);
+    }
+
+    /// The solid model, if it is an `M` (the binding's typed access to a
+    /// framework, e.g. `DemCoupling`).
+    pub fn solid_model<M: SolidModel<D>>(&self) -> Option<&M> {
+        self.solids.as_any().downcast_ref()
+    }
+
+    pub fn solid_model_mut<M: SolidModel<D>>(&mut self) -> Option<&mut M> {
+        self.solids.as_any_mut().downcast_mut()
     }
 
     /// n and surface flags of the initial state, so that frame 0 shows them.
     fn initial_number_density(&mut self) {
-        self.rebuild_neighbours();
+        self.neighbours.rebuild(&self.particles.pos, &self.particles.kind, &self.params);
         let re = self.params.scheme.re_number_density * self.params.l0;
         let p = &mut self.particles;
-        number_density(&p.pos, &self.ws.nl, re, &mut p.number_density);
-        flag_surface(p, &self.ws.nl, &self.params.scheme, re, self.params.l0, self.reference.n0);
-    }
-
-    /// The list still serves the current positions (see `Workspace::nl_at`).
-    fn neighbours_cover(&self) -> bool {
-        let (p, at) = (&self.particles.pos, &self.ws.nl_at);
-        let half_skin2 = (0.5 * self.params.scheme.neighbour_skin * self.params.l0).powi(2);
-        self.ws.nl_valid && p.len() == at.len() && !p.par_iter().zip(at.par_iter()).any(|(a, b)| (*a - *b).norm_squared() > half_skin2)
-    }
-
-    /// Rebuild the list unless it still serves the current positions;
-    /// true if it was rebuilt.
-    fn refresh_neighbours(&mut self) -> bool {
-        if self.neighbours_cover() {
-            return false;
-        }
-        self.rebuild_neighbours();
-        true
+        number_density(&p.pos, &self.neighbours.list, re, &mut p.number_density);
+        phases::flag_surface(p, &self.neighbours.list, &self.params.scheme, re, self.params.l0, self.reference.n0);
     }
 
     /// The kept AMG hierarchy (saved with the state).
     pub(crate) fn kept_amg(&self) -> &crate::linalg::ReusedAmg {
-        &self.ws.amg
+        self.pressure.kept_amg()
     }
 
     /// Take a checkpoint's AMG schedule (None: an older checkpoint without
     /// one; the next solve builds a hierarchy).
     pub(crate) fn restore_kept_amg(&mut self, saved: Option<crate::state::SavedAmg>) {
+        let amg = self.pressure.kept_amg_mut();
         match saved {
-            Some(a) => self.ws.amg.restore(a.matrix, a.source_row, a.age, a.first_iterations, a.last_iterations),
-            None => self.ws.amg.void(),
+            Some(a) => amg.restore(a.matrix, a.source_row, a.age, a.first_iterations, a.last_iterations),
+            None => amg.void(),
         }
     }
 
     /// The list is void: the next step builds a new one.
     pub(crate) fn invalidate_neighbours(&mut self) {
-        self.ws.nl_valid = false;
-    }
-
-    fn rebuild_neighbours(&mut self) {
-        let pad = Vector([self.params.l0; D]);
-        let cutoff = self.params.max_radius() + self.params.scheme.neighbour_skin * self.params.l0;
-        let kind = &self.particles.kind;
-        self.ws.nl.build_for(
-            &self.particles.pos,
-            self.params.domain_min - pad,
-            self.params.domain_max + pad,
-            cutoff,
-            |i| kind[i].has_pressure(),
-            |j| kind[j].interacts(),
-        );
-        self.ws.nl_at.clear();
-        self.ws.nl_at.extend_from_slice(&self.particles.pos);
-        self.ws.nl_valid = true;
+        self.neighbours.invalidate();
     }
 
     /// Advance by one step of size `self.dt`.
@@ -330,207 +285,189 @@ impl<const D: usize> Simulation<D> {
         Ok(steps)
     }
 
+    /// One step of length `dt`: the phases of the module docs in order.
     fn step_with(&mut self, dt: f64) -> Result<StepStats> {
-        let l0 = self.params.l0;
-        let d = D as f64;
-        // A copy of plain values (no allocation): the step borrows the
-        // particles mutably while it reads the scheme.
-        let scheme = self.params.scheme.clone();
-        let re_n = scheme.re_number_density * l0;
-        let re_l = scheme.re_laplacian * l0;
-        let n0 = self.reference.n0;
-        let lap_coeff = self.reference_laplacian.laplacian_coeff::<D>();
-        let (laplacian, ghost) = (self.laplacian, self.ghost);
-        let g = self.params.gravity;
+        let k = self.constants();
         let mut stats = StepStats { dt, ..Default::default() };
-        let mut laps = Laps(std::time::Instant::now());
-        let mut ph = PhaseTimes::default();
+        let mut sw = Stopwatch::start();
+        self.start_step(&mut sw);
+        self.hook(Hook::BeforeExplicit, dt, &mut sw)?;
+        stats.rebuilt_at_prediction = self.predict(&k, dt, &mut sw)?;
+        self.collide(&k, dt);
+        stats.n_free_surface = self.detect_surface(&k);
+        sw.lap(Phase::Operators);
+        self.hook(Hook::BeforePressure, dt, &mut sw)?;
+        let solved = self.solve_pressure(&k, dt, &mut sw)?;
+        (stats.ppe, stats.ppe_fallback) = (solved.stats, solved.fallback);
+        self.hook(Hook::AfterPressure, dt, &mut sw)?;
+        self.correct(&k, dt);
+        self.shift(&k);
+        sw.lap(Phase::Operators);
+        let solids = self.hook(Hook::AfterStep, dt, &mut sw);
+        stats.dem_contact_updates = self.solids.contact_updates();
+        self.finish(dt, solids, stats, sw)
+    }
 
-        // 1. Explicit stage at r^n.
+    /// The lengths and lattice constants of a step, from the parameters.
+    fn constants(&self) -> Constants {
+        let (l0, s) = (self.params.l0, &self.params.scheme);
+        let n0 = self.reference.n0;
+        Constants {
+            l0,
+            re_n: s.re_number_density * l0,
+            re_l: s.re_laplacian * l0,
+            n0,
+            d_n0: D as f64 / n0,
+            lap_coeff: self.reference_laplacian.laplacian_coeff::<D>(),
+        }
+    }
+
+    /// Start: the storage reordered (every `reorder_interval` steps), the
+    /// neighbour list at r^n, r^n and u^n kept.
+    fn start_step(&mut self, sw: &mut Stopwatch) {
         let every = self.params.reorder_interval;
         if every > 0 && self.step_count % every == 0 {
             self.reorder();
         }
-        self.refresh_neighbours();
-        ph.neighbours += laps.lap();
-        {
-            let p = &mut self.particles;
-            let ws = &mut self.ws;
-            ws.acc.resize(p.len(), Vector::zero());
-            viscous_acceleration(&p.pos, &p.vel, &p.kind, &p.body, &p.density, &p.viscosity, &ws.nl, re_l, lap_coeff, &mut ws.acc);
-            ws.pos_old.clear();
-            ws.pos_old.extend_from_slice(&p.pos);
-            ws.vel_old.clear();
-            ws.vel_old.extend_from_slice(&p.vel);
-            let acc = &ws.acc;
-            p.vel.par_iter_mut().zip(p.pos.par_iter_mut()).enumerate().for_each(|(i, (u, r))| {
-                if p.kind[i].moves() {
-                    *u += (acc[i] + g) * dt;
-                    *r += *u * dt;
-                }
-            });
+        self.neighbours.refresh(&self.particles.pos, &self.particles.kind, &self.params);
+        sw.lap(Phase::Neighbours);
+        self.keep_start();
+        sw.lap(Phase::Operators);
+    }
+
+    /// Run one hook of the solid model (`framework` module docs). On an
+    /// error of hooks 1–4 the particles are put back at r^n, u^n.
+    fn hook(&mut self, hook: Hook, dt: f64, sw: &mut Stopwatch) -> Result<()> {
+        let mut v = view(&mut self.particles, &self.neighbours, &self.ws.start, &self.params, self.time, dt);
+        let m = &mut self.solids;
+        let r = match hook {
+            Hook::BeforeExplicit => m.before_explicit(&mut v),
+            Hook::BeforePressure => m.before_pressure(&mut v),
+            Hook::AfterPressure => m.after_pressure(&mut v),
+            Hook::AfterStep => m.after_step(&mut v),
+        };
+        sw.lap(Phase::Solids);
+        if r.is_err() && !matches!(hook, Hook::AfterStep) {
+            self.undo();
         }
-        ph.operators += laps.lap();
+        r
+    }
+
+    /// 1. Predict, the explicit stage (eqs 6, 10): viscosity, the solid
+    /// model's forces (hook 2) and gravity → u*, r*; then the neighbour
+    /// list at r*. True if the list had to be rebuilt there.
+    fn predict(&mut self, k: &Constants, dt: f64, sw: &mut Stopwatch) -> Result<bool> {
+        let ws = &mut self.ws;
+        ws.acc.resize(self.particles.len(), Vector::zero());
+        phases::viscosity(&self.particles, &self.neighbours.list, k.re_l, k.lap_coeff, &mut ws.acc);
+        sw.lap(Phase::Operators);
+        let forces = self.solids.add_acceleration(&mut view(&mut self.particles, &self.neighbours, &ws.start, &self.params, self.time, dt), &mut ws.acc);
+        sw.lap(Phase::Solids);
+        forces?;
+        phases::predict(&mut self.particles, &ws.acc, self.params.gravity, dt);
+        sw.lap(Phase::Operators);
         // Pairs within re at r* are all listed unless a particle moved more
         // than half the skin since the list was built.
-        stats.rebuilt_at_prediction = self.refresh_neighbours();
-        ph.neighbours += laps.lap();
+        let rebuilt = self.neighbours.refresh(&self.particles.pos, &self.particles.kind, &self.params);
+        sw.lap(Phase::Neighbours);
+        Ok(rebuilt)
+    }
 
-        let p = &mut self.particles;
-        let ws = &mut self.ws;
-        // 2. Collisions (Koshizuka et al. 1998).
-        collision_impulses(&p.pos, &p.vel, &p.kind, &p.density, &ws.nl, scheme.collision_distance * l0, scheme.collision_restitution, &mut ws.acc);
-        {
-            let du = &ws.acc;
-            p.vel.par_iter_mut().zip(p.pos.par_iter_mut()).enumerate().for_each(|(i, (u, r))| {
-                *u += du[i];
-                *r += du[i] * dt;
-            });
-        }
+    /// 2. Collide (Koshizuka et al. 1998) on u*, r*.
+    fn collide(&mut self, k: &Constants, dt: f64) {
+        let s = &self.params.scheme;
+        let du = &mut self.ws.collision_du;
+        du.resize(self.particles.len(), Vector::zero());
+        phases::collide(&mut self.particles, &self.neighbours.list, s.collision_distance * k.l0, s.collision_restitution, dt, du);
+    }
 
-        // 3. n* and the free surface.
-        number_density(&p.pos, &ws.nl, re_n, &mut p.number_density);
-        flag_surface(p, &ws.nl, &scheme, re_n, l0, n0);
-        stats.n_free_surface = p.free_surface.iter().filter(|&&s| s).count();
-        ph.operators += laps.lap();
+    /// 3. Detect surface: n* and the free-surface flags; returns how many
+    /// particles are on the surface.
+    fn detect_surface(&mut self, k: &Constants) -> usize {
+        phases::detect_surface(&mut self.particles, &self.neighbours.list, &self.params.scheme, k.re_n, k.l0, k.n0)
+    }
 
-        // 4. Pressure Poisson equation.
-        let inp = PpeInput {
-            pos: &p.pos,
-            kind: &p.kind,
-            density: &p.density,
-            free_surface: &p.free_surface,
-            nl: &ws.nl,
-            laplacian,
-            pair_density: scheme.pair_density,
-            compressibility_diag: scheme.compressibility / (dt * dt),
-            ghost: ghost.map(|g| g.ppe),
-        };
-        let nstar = &p.number_density;
-        let gamma = scheme.source_relaxation;
-        match scheme.source {
-            SourceTerm::NumberDensity => ws.system.assemble(&inp, &p.pressure, |i| number_density_source(nstar[i], n0, dt, gamma)),
-            SourceTerm::Mixed => {
-                ws.scalar.resize(p.len(), 0.0);
-                number_density_rate(&p.pos, &p.vel, &p.kind, &ws.nl, re_n, &mut ws.scalar);
-                let dn = &ws.scalar;
-                ws.system.assemble(&inp, &p.pressure, |i| mixed_source(nstar[i], dn[i], n0, dt, gamma))
-            }
-        }
-        ph.ppe_assembly += laps.lap();
-        let use_amg = match self.params.ppe.preconditioner {
-            PrecondKind::Amg => true,
-            PrecondKind::Auto => ws.system.matrix.n >= crate::params::amg_from_rows(D),
-            _ => false,
-        };
-        let pre: &mut dyn Preconditioner = if use_amg {
-            let sys = &ws.system;
-            ws.amg.prepare(&sys.matrix, &sys.row_of, &sys.particle_of, self.params.ppe.amg_rebuild_interval);
-            &mut ws.amg.amg
-        } else {
-            ws.amg.void();
-            let pre: &mut dyn Preconditioner = match self.params.ppe.preconditioner {
-                PrecondKind::Jacobi => &mut ws.jacobi,
-                _ => &mut ws.ic0,
-            };
-            pre.update(&ws.system.matrix);
-            pre
-        };
-        ph.ppe_preconditioner += laps.lap();
-        let sys = &mut ws.system;
-        let (tol, max_it) = (self.params.ppe.tolerance, self.params.ppe.max_iterations);
-        stats.ppe = ws.pcg.solve(&sys.matrix, &sys.rhs, &mut sys.x, pre, tol, max_it);
-        if use_amg {
-            ws.amg.solved(stats.ppe.iterations);
-        }
-        if !stats.ppe.converged {
-            ws.amg.void();
-            // Fallback: the Jacobi preconditioner cannot break down (IC(0)
-            // can, on a matrix that is far from an M-matrix), and a zero
-            // start forgets a warm start that may be the cause.
-            sys.x.iter_mut().for_each(|x| *x = 0.0);
-            ws.jacobi.update(&sys.matrix);
-            stats.ppe = ws.pcg.solve(&sys.matrix, &sys.rhs, &mut sys.x, &mut ws.jacobi, tol, 10 * max_it);
-            stats.ppe_fallback = true;
-            if !stats.ppe.converged {
+    /// 4. Solve pressure: source and matrix at r*, preconditioner, PCG and
+    /// its fallback (`pressure::PressureSolver`); the solution scattered to
+    /// the particles, clamped at 0 where the scheme asks. A failed solve
+    /// undoes the step.
+    fn solve_pressure(&mut self, k: &Constants, dt: f64, sw: &mut Stopwatch) -> Result<Solved> {
+        let input = PressureInput { nl: &self.neighbours.list, scheme: &self.params.scheme, laplacian: self.laplacian, ghost: self.ghost, n0: k.n0, re_n: k.re_n, dt };
+        self.pressure.assemble(&self.particles, &input, &mut self.ws.dn_dt);
+        sw.lap(Phase::PpeAssembly);
+        self.pressure.precondition(&self.params.ppe, D);
+        sw.lap(Phase::PpePreconditioner);
+        let solved = match self.pressure.solve(&self.params.ppe) {
+            Ok(solved) => solved,
+            Err(failure) => {
+                let (time, step) = (self.time + dt, self.step_count + 1);
                 // A NaN in the state is the cause, not the solver.
-                let nan = non_finite(p, self.time + dt, self.step_count + 1);
+                let nan = phases::non_finite(&self.particles, time, step);
                 // Undo the step, so that the run stays at the state it had
                 // before it (a consistent state to inspect or checkpoint).
-                p.pos.copy_from_slice(&ws.pos_old);
-                p.vel.copy_from_slice(&ws.vel_old);
-                if let Some(e) = nan {
-                    return Err(e);
-                }
-                return Err(Error::PpeNotConverged { iterations: stats.ppe.iterations, residual: stats.ppe.relative_residual, tolerance: tol, time: self.time + dt, step: self.step_count + 1 });
+                self.undo();
+                return Err(nan.unwrap_or_else(|| failure.error(time, step)));
             }
-        }
-        ph.ppe_solve += laps.lap();
-        sys.scatter(&mut p.pressure);
-        if scheme.clamp_negative_pressure {
+        };
+        sw.lap(Phase::PpeSolve);
+        let p = &mut self.particles;
+        self.pressure.scatter(&mut p.pressure);
+        if self.params.scheme.clamp_negative_pressure {
             p.pressure.par_iter_mut().for_each(|x| *x = x.max(0.0));
         }
+        sw.lap(Phase::Operators);
+        Ok(solved)
+    }
 
-        // 5. Pressure correction.
-        ws.scalar.resize(p.len(), 0.0);
-        minimum_neighbour_pressure(&p.pos, &p.kind, &p.pressure, &ws.nl, re_n, &mut ws.scalar);
-        let ghosts = ghost.map(|g| {
-            ws.normal.resize(p.len(), Vector::zero());
-            outward_normals(&p.pos, &p.free_surface, &ws.nl, re_n, &mut ws.normal);
-            GradientGhosts { normal: &ws.normal, number_density: &p.number_density, n0, nu: g.nu }
-        });
-        pressure_gradient(&p.pos, &p.kind, &p.pressure, &ws.scalar, &ws.nl, re_n, d / n0, scheme.gradient, ghosts.as_ref(), &mut ws.acc);
-        if scheme.gradient_correction {
-            ws.correction.resize(p.len(), [Vector::zero(); D]);
-            gradient_correction(&p.pos, &p.kind, &ws.nl, re_n, n0, &mut ws.correction);
-            let c = &ws.correction;
-            ws.acc.par_iter_mut().enumerate().for_each(|(i, g)| *g = apply_correction(&c[i], *g));
-        }
-        {
-            let grad = &ws.acc;
-            let rho = &p.density;
-            p.vel.par_iter_mut().zip(p.pos.par_iter_mut()).enumerate().for_each(|(i, (u, r))| {
-                let du = grad[i] * (-dt / rho[i]);
-                *u += du;
-                *r += du * dt;
-            });
-        }
+    /// 5. Correct (eq. 9): u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ.
+    fn correct(&mut self, k: &Constants, dt: f64) {
+        let ws = &mut self.ws;
+        let buffers = phases::CorrectionBuffers { p_hat: &mut ws.p_hat, normal: &mut ws.normal, correction: &mut ws.correction, grad_p: &mut ws.grad_p };
+        phases::correct(&mut self.particles, &self.neighbours.list, &self.params.scheme, self.ghost, k.re_n, k.n0, k.d_n0, dt, buffers);
+    }
 
-        // 6. Particle shifting (positions only; velocities are carried).
-        if scheme.shifting > 0.0 {
-            shift_displacements(&p.pos, &p.kind, &p.free_surface, &ws.nl, re_n, d / n0, scheme.shifting, l0, &mut ws.acc);
-            let dr = &ws.acc;
-            p.pos.par_iter_mut().enumerate().for_each(|(i, r)| *r += dr[i]);
-        }
+    /// 6. Shift, when the scheme asks for it.
+    fn shift(&mut self, k: &Constants) {
+        phases::shift(&mut self.particles, &self.neighbours.list, &self.params.scheme, k.re_n, k.d_n0, k.l0, &mut self.ws.shift_dr);
+    }
 
-        ph.operators += laps.lap();
-
-        // 7. The solid framework (DEM contacts or rigid-body projection).
-        let solids = self.solids.after_step(&mut self.particles, &self.ws.pos_old, dt);
-        if let Solids::Dem(c) = &self.solids {
-            stats.dem_contact_updates = c.last.contact_updates;
-        }
-        ph.solids += laps.lap();
-
+    /// 8. Finish: the clock, lost spray, state checks, Courant number and
+    /// the next Δt. `solids` is what hook 5 returned: its error ends the
+    /// step after the clock, so that the run's clock and the failure agree.
+    fn finish(&mut self, dt: f64, solids: Result<()>, mut stats: StepStats, mut sw: Stopwatch) -> Result<StepStats> {
         self.time += dt;
         self.step_count += 1;
-        // A failed framework (a DEM overlap) ends the step as it is, so that
-        // the run's clock and the failure's agree.
         solids?;
         stats.time = self.time;
-        stats.n_lost = self.remove_escaped();
+        stats.n_lost = phases::remove_escaped(&mut self.particles, &self.params);
         if stats.n_lost > 0 {
             self.invalidate_neighbours();
         }
-        self.check_state()?;
+        phases::check_state(&self.particles, &self.params, self.time, self.step_count)?;
         let (vmax, imax) = self.max_speed();
         stats.max_speed = vmax;
-        stats.courant = vmax * dt / l0;
-        ph.other += laps.lap();
-        stats.phases = ph;
+        stats.courant = vmax * dt / self.params.l0;
+        sw.lap(Phase::Other);
+        stats.phases = sw.times;
         self.last = stats;
         self.choose_next_dt(&stats, imax)?;
         Ok(stats)
+    }
+
+    /// r^n and u^n of the step about to run.
+    fn keep_start(&mut self) {
+        let (p, start) = (&self.particles, &mut self.ws.start);
+        start.pos.clear();
+        start.pos.extend_from_slice(&p.pos);
+        start.vel.clear();
+        start.vel.extend_from_slice(&p.vel);
+    }
+
+    /// Put the particles back at r^n, u^n (a failed step).
+    fn undo(&mut self) {
+        let (p, start) = (&mut self.particles, &self.ws.start);
+        p.pos.copy_from_slice(&start.pos);
+        p.vel.copy_from_slice(&start.vel);
     }
 
     /// Store the particles along the Z-curve of the neighbour cells.
@@ -542,8 +479,8 @@ impl<const D: usize> Simulation<D> {
             return;
         }
         self.particles.permute(&ws.order);
-        ws.nl_valid = false;
-        ws.amg.void();
+        self.neighbours.invalidate();
+        self.pressure.kept_amg_mut().void();
         ws.new_index.resize(ws.order.len(), 0);
         for (k, &old) in ws.order.iter().enumerate() {
             ws.new_index[old as usize] = k as u32;
@@ -553,114 +490,45 @@ impl<const D: usize> Simulation<D> {
 
     /// Largest fluid speed and the storage index of the particle.
     pub fn max_speed(&self) -> (f64, usize) {
-        let p = &self.particles;
-        let (v2, i) = p
-            .vel
-            .par_iter()
-            .enumerate()
-            .filter(|(i, _)| p.kind[*i].moves())
-            .map(|(i, u)| (u.norm_squared(), i))
-            .reduce(|| (0.0, 0), |a, b| if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a });
-        (v2.sqrt(), i)
+        phases::max_speed(&self.particles)
     }
 
-    /// Spray that left the domain above the walls becomes `Kind::Lost`.
-    fn remove_escaped(&mut self) -> usize {
-        let (params, p) = (&self.params, &mut self.particles);
-        let mut n = 0;
-        for i in 0..p.len() {
-            if p.kind[i].moves() && outside(&p.pos[i], params) && p.pos[i][D - 1] > params.escape_height {
-                p.kind[i] = Kind::Lost;
-                p.vel[i] = Vector::zero();
-                p.pressure[i] = 0.0;
-                n += 1;
-            }
-        }
-        n
-    }
-
-    fn check_state(&self) -> Result<()> {
-        let p = &self.particles;
-        if let Some(e) = non_finite(p, self.time, self.step_count) {
-            return Err(e);
-        }
-        if let Some(i) = (0..p.len()).into_par_iter().find_first(|&i| p.kind[i].interacts() && outside(&p.pos[i], &self.params)) {
-            return Err(Error::LeftDomain { particle: p.id[i], position: p.pos[i].0.to_vec(), time: self.time, step: self.step_count });
-        }
-        Ok(())
-    }
-
-    /// Courant check (fixed Δt) or Courant/diffusion-limited Δt (adaptive).
+    /// Courant check (fixed Δt) or Courant/diffusion-limited Δt (adaptive):
+    /// `timestep::StepControl`.
     fn choose_next_dt(&mut self, s: &StepStats, fastest: usize) -> Result<()> {
         let t = &self.params.time;
-        let l0 = self.params.l0;
-        let p = &self.particles;
-        let courant_err = |c: f64| Error::Courant {
-            courant: c,
-            limit: t.courant_max,
-            max_speed: s.max_speed,
-            particle: p.id[fastest],
-            position: p.pos[fastest].0.to_vec(),
-            time: self.time,
-            step: self.step_count,
-        };
-        if !t.adaptive {
-            if s.courant > t.courant_max {
-                return Err(courant_err(s.courant));
+        let control = StepControl { time: t, l0: self.params.l0 };
+        match control.next_dt(self.dt, s.dt, s.max_speed, s.courant, &self.particles.viscosity) {
+            Ok(dt) => {
+                self.dt = dt;
+                Ok(())
             }
-            return Ok(());
+            Err(CourantExceeded(courant)) => {
+                let p = &self.particles;
+                Err(Error::Courant {
+                    courant,
+                    limit: t.courant_max,
+                    max_speed: s.max_speed,
+                    particle: p.id[fastest],
+                    position: p.pos[fastest].0.to_vec(),
+                    time: self.time,
+                    step: self.step_count,
+                })
+            }
         }
-        let nu_max = self.particles.viscosity.iter().cloned().fold(0.0, f64::max);
-        let mut dt = t.dt_max.min(1.2 * self.dt.max(s.dt));
-        if s.max_speed > 0.0 {
-            dt = dt.min(t.courant_max * l0 / s.max_speed);
-        }
-        if nu_max > 0.0 {
-            // Explicit viscosity: Δt ≤ 0.2 l0²/ν.
-            dt = dt.min(0.2 * l0 * l0 / nu_max);
-        }
-        if dt < t.dt_min {
-            return Err(courant_err(s.max_speed * t.dt_min / l0));
-        }
-        self.dt = dt;
-        Ok(())
     }
 
     /// Number of stored neighbour pairs (memory and speed diagnostics).
     pub fn neighbour_pairs(&self) -> usize {
-        self.ws.nl.total()
+        self.neighbours.list.total()
     }
-}
-
-/// The first particle with a non-finite position, velocity or pressure.
-fn non_finite<const D: usize>(p: &Particles<D>, time: f64, step: u64) -> Option<Error> {
-    let bad = |field: &'static str, i: usize| Error::NonFinite { field, particle: p.id[i], position: p.pos[i].0.to_vec(), time, step };
-    let first = |f: &(dyn Fn(usize) -> bool + Sync)| (0..p.len()).into_par_iter().find_first(|&i| f(i));
-    if let Some(i) = first(&|i| !p.pos[i].is_finite()) {
-        return Some(bad("position", i));
-    }
-    if let Some(i) = first(&|i| !p.vel[i].is_finite()) {
-        return Some(bad("velocity", i));
-    }
-    first(&|i| !p.pressure[i].is_finite()).map(|i| bad("pressure", i))
-}
-
-/// Free-surface flags by the scheme's test.
-fn flag_surface<const D: usize>(p: &mut Particles<D>, nl: &NeighbourList<D>, s: &crate::scheme::Scheme, re: f64, l0: f64, n0: f64) {
-    match s.surface {
-        SurfaceTest::NumberDensity => flag_by_number_density(&p.kind, &p.number_density, s.surface_beta, n0, &mut p.free_surface),
-        SurfaceTest::Asymmetry => flag_by_asymmetry(&p.pos, &p.kind, &p.number_density, nl, re, s.surface_beta, n0, s.surface_asymmetry * l0, &mut p.free_surface),
-    }
-}
-
-fn outside<const D: usize>(r: &Vector<D>, p: &Params<D>) -> bool {
-    (0..D).any(|k| !(r[k] >= p.domain_min[k] && r[k] <= p.domain_max[k]))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::params::{PpeParams, TimeParams};
+    use crate::particles::Kind;
     use crate::scheme::Scheme;
 
     /// Free particles (no walls) in a 1 m box, gravity along −y.

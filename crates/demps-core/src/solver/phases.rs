@@ -1,0 +1,173 @@
+//! The phases of the MPS step (module docs of `solver`), each a function of
+//! the particle arrays and what it reads, writing into the buffers it is
+//! given: no phase keeps state of its own.
+
+use crate::error::Error;
+use crate::mps::collision::collision_impulses;
+use crate::mps::ghost::{outward_normals, GhostReference, GradientGhosts};
+use crate::mps::operators::{apply_correction, gradient_correction, minimum_neighbour_pressure, number_density, pressure_gradient, viscous_acceleration};
+use crate::mps::shifting::shift_displacements;
+use crate::mps::surface::{flag_by_asymmetry, flag_by_number_density};
+use crate::neighbour::NeighbourList;
+use crate::params::Params;
+use crate::particles::{Kind, Particles};
+use crate::scheme::{Scheme, SurfaceTest};
+use crate::vector::Vector;
+use rayon::prelude::*;
+
+/// Explicit stage, viscous term (eq. 10, two-fluid μ_ij: §16.1) at r^n,
+/// u^n into `acc`; `re_l` the Laplacian radius, `coeff` 2d/(λ n0).
+pub(crate) fn viscosity<const D: usize>(p: &Particles<D>, nl: &NeighbourList<D>, re_l: f64, coeff: f64, acc: &mut [Vector<D>]) {
+    viscous_acceleration(&p.pos, &p.vel, &p.kind, &p.body, &p.density, &p.viscosity, nl, re_l, coeff, acc);
+}
+
+/// Explicit stage (eq. 6): u* = u^n + (a + g)Δt, r* = r^n + u* Δt for the
+/// particles that move.
+pub(crate) fn predict<const D: usize>(p: &mut Particles<D>, acc: &[Vector<D>], g: Vector<D>, dt: f64) {
+    p.vel.par_iter_mut().zip(p.pos.par_iter_mut()).enumerate().for_each(|(i, (u, r))| {
+        if p.kind[i].moves() {
+            *u += (acc[i] + g) * dt;
+            *r += *u * dt;
+        }
+    });
+}
+
+/// Particle collisions on u*, r* (Koshizuka et al. 1998): Δu into `du`,
+/// applied to u* and, times Δt, to r*.
+pub(crate) fn collide<const D: usize>(p: &mut Particles<D>, nl: &NeighbourList<D>, distance: f64, restitution: f64, dt: f64, du: &mut [Vector<D>]) {
+    collision_impulses(&p.pos, &p.vel, &p.kind, &p.density, nl, distance, restitution, du);
+    let du = &*du;
+    p.vel.par_iter_mut().zip(p.pos.par_iter_mut()).enumerate().for_each(|(i, (u, r))| {
+        *u += du[i];
+        *r += du[i] * dt;
+    });
+}
+
+/// n* (weight eq. 13) and the free-surface flags by the scheme's test;
+/// returns the number of surface particles.
+pub(crate) fn detect_surface<const D: usize>(p: &mut Particles<D>, nl: &NeighbourList<D>, s: &Scheme, re: f64, l0: f64, n0: f64) -> usize {
+    number_density(&p.pos, nl, re, &mut p.number_density);
+    flag_surface(p, nl, s, re, l0, n0);
+    p.free_surface.iter().filter(|&&s| s).count()
+}
+
+/// Free-surface flags by the scheme's test (n and r as they are).
+pub(crate) fn flag_surface<const D: usize>(p: &mut Particles<D>, nl: &NeighbourList<D>, s: &Scheme, re: f64, l0: f64, n0: f64) {
+    match s.surface {
+        SurfaceTest::NumberDensity => flag_by_number_density(&p.kind, &p.number_density, s.surface_beta, n0, &mut p.free_surface),
+        SurfaceTest::Asymmetry => flag_by_asymmetry(&p.pos, &p.kind, &p.number_density, nl, re, s.surface_beta, n0, s.surface_asymmetry * l0, &mut p.free_surface),
+    }
+}
+
+/// The buffers of the correction, each sized on first use.
+pub(crate) struct CorrectionBuffers<'a, const D: usize> {
+    /// p̂_i, the smallest pressure around i.
+    pub p_hat: &'a mut Vec<f64>,
+    /// Outward normals of the surface particles (ghost condition only).
+    pub normal: &'a mut Vec<Vector<D>>,
+    /// Gradient correction matrices (`scheme.gradient_correction` only).
+    pub correction: &'a mut Vec<[Vector<D>; D]>,
+    /// ⟨∇p⟩_i.
+    pub grad_p: &'a mut Vec<Vector<D>>,
+}
+
+/// Pressure correction (eq. 9): ⟨∇p⟩ with p̂ (and the ghosts' shift, the
+/// gradient correction where the scheme asks), then u = u* − Δt ∇p/ρ,
+/// r = r* − Δt² ∇p/ρ. `d_n0` is d/n0.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn correct<const D: usize>(p: &mut Particles<D>, nl: &NeighbourList<D>, scheme: &Scheme, ghost: Option<GhostReference>, re_n: f64, n0: f64, d_n0: f64, dt: f64, b: CorrectionBuffers<D>) {
+    let n = p.len();
+    b.p_hat.resize(n, 0.0);
+    b.grad_p.resize(n, Vector::zero());
+    minimum_neighbour_pressure(&p.pos, &p.kind, &p.pressure, nl, re_n, b.p_hat);
+    let ghosts = match ghost {
+        Some(g) => {
+            b.normal.resize(n, Vector::zero());
+            outward_normals(&p.pos, &p.free_surface, nl, re_n, b.normal);
+            Some(GradientGhosts { normal: &b.normal[..], number_density: &p.number_density, n0, nu: g.nu })
+        }
+        None => None,
+    };
+    pressure_gradient(&p.pos, &p.kind, &p.pressure, &b.p_hat[..], nl, re_n, d_n0, scheme.gradient, ghosts.as_ref(), b.grad_p);
+    if scheme.gradient_correction {
+        b.correction.resize(n, [Vector::zero(); D]);
+        gradient_correction(&p.pos, &p.kind, nl, re_n, n0, b.correction);
+        let c = &*b.correction;
+        b.grad_p.par_iter_mut().enumerate().for_each(|(i, g)| *g = apply_correction(&c[i], *g));
+    }
+    let grad = &*b.grad_p;
+    let rho = &p.density;
+    p.vel.par_iter_mut().zip(p.pos.par_iter_mut()).enumerate().for_each(|(i, (u, r))| {
+        let du = grad[i] * (-dt / rho[i]);
+        *u += du;
+        *r += du * dt;
+    });
+}
+
+/// Particle shifting (Lind et al. 2012), positions only (velocities are
+/// carried), when the scheme asks for it: δr into `dr`. `d_n0` is d/n0.
+pub(crate) fn shift<const D: usize>(p: &mut Particles<D>, nl: &NeighbourList<D>, scheme: &Scheme, re_n: f64, d_n0: f64, l0: f64, dr: &mut Vec<Vector<D>>) {
+    if scheme.shifting > 0.0 {
+        dr.resize(p.len(), Vector::zero());
+        shift_displacements(&p.pos, &p.kind, &p.free_surface, nl, re_n, d_n0, scheme.shifting, l0, dr);
+        let dr = &*dr;
+        p.pos.par_iter_mut().enumerate().for_each(|(i, r)| *r += dr[i]);
+    }
+}
+
+/// Finish: spray that left the domain above the walls becomes `Kind::Lost`;
+/// returns how many.
+pub(crate) fn remove_escaped<const D: usize>(p: &mut Particles<D>, params: &Params<D>) -> usize {
+    let mut n = 0;
+    for i in 0..p.len() {
+        if p.kind[i].moves() && outside(&p.pos[i], params) && p.pos[i][D - 1] > params.escape_height {
+            p.kind[i] = Kind::Lost;
+            p.vel[i] = Vector::zero();
+            p.pressure[i] = 0.0;
+            n += 1;
+        }
+    }
+    n
+}
+
+/// Finish: the state is finite and every present particle inside the
+/// domain, at the end of step `step` at `time`.
+pub(crate) fn check_state<const D: usize>(p: &Particles<D>, params: &Params<D>, time: f64, step: u64) -> Result<(), Error> {
+    if let Some(e) = non_finite(p, time, step) {
+        return Err(e);
+    }
+    if let Some(i) = (0..p.len()).into_par_iter().find_first(|&i| p.kind[i].interacts() && outside(&p.pos[i], params)) {
+        return Err(Error::LeftDomain { particle: p.id[i], position: p.pos[i].0.to_vec(), time, step });
+    }
+    Ok(())
+}
+
+/// Largest speed of a moving particle and its storage index (the first
+/// such particle on a tie).
+pub(crate) fn max_speed<const D: usize>(p: &Particles<D>) -> (f64, usize) {
+    let (v2, i) = p
+        .vel
+        .par_iter()
+        .enumerate()
+        .filter(|(i, _)| p.kind[*i].moves())
+        .map(|(i, u)| (u.norm_squared(), i))
+        .reduce(|| (0.0, 0), |a, b| if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a });
+    (v2.sqrt(), i)
+}
+
+/// The first particle with a non-finite position, velocity or pressure.
+pub(crate) fn non_finite<const D: usize>(p: &Particles<D>, time: f64, step: u64) -> Option<Error> {
+    let bad = |field: &'static str, i: usize| Error::NonFinite { field, particle: p.id[i], position: p.pos[i].0.to_vec(), time, step };
+    let first = |f: &(dyn Fn(usize) -> bool + Sync)| (0..p.len()).into_par_iter().find_first(|&i| f(i));
+    if let Some(i) = first(&|i| !p.pos[i].is_finite()) {
+        return Some(bad("position", i));
+    }
+    if let Some(i) = first(&|i| !p.vel[i].is_finite()) {
+        return Some(bad("velocity", i));
+    }
+    first(&|i| !p.pressure[i].is_finite()).map(|i| bad("pressure", i))
+}
+
+pub(crate) fn outside<const D: usize>(r: &Vector<D>, p: &Params<D>) -> bool {
+    (0..D).any(|k| !(r[k] >= p.domain_min[k] && r[k] <= p.domain_max[k]))
+}
