@@ -16,11 +16,6 @@ import pytest
 pytest.importorskip("demps._core")
 from demps.validation import dam_break  # noqa: E402
 
-try:
-    dam_break.reference_dir()
-except FileNotFoundError:  # pragma: no cover - the shared data ships beside the repo
-    pytest.skip("Martin & Moyce reference data not found", allow_module_level=True)
-
 
 @pytest.mark.parametrize("scheme", ["paper", "modern"])
 def test_dam_break_front_and_conservation(scheme):

@@ -253,12 +253,10 @@ fn disk_sphere_and_block_on_an_incline() {
 
 // --- reference tables -------------------------------------------------------
 
-fn reference_file(name: &str) -> Option<String> {
-    let dirs = [
-        std::env::var("DEMPS_REFERENCE").ok().map(std::path::PathBuf::from),
-        Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/validation")),
-    ];
-    dirs.into_iter().flatten().map(|d| d.join(name)).find(|p| p.exists()).map(|p| std::fs::read_to_string(p).unwrap())
+/// A reference table shipped with the Python package (python/demps/validation/data/).
+fn reference_file(name: &str) -> String {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../python/demps/validation/data").join(name);
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 fn rows(text: &str) -> Vec<Vec<String>> {
@@ -267,10 +265,7 @@ fn rows(text: &str) -> Vec<Vec<String>> {
 
 #[test]
 fn reference_tables_match_the_closed_forms() {
-    let Some(rest) = reference_file("dem_linear_spring_dashpot_restitution.csv") else {
-        eprintln!("reference tables not found (set DEMPS_REFERENCE): skipped");
-        return;
-    };
+    let rest = reference_file("dem_linear_spring_dashpot_restitution.csv");
     for r in rows(&rest) {
         let f: Vec<f64> = r.iter().map(|x| x.parse().unwrap()).collect();
         let zeta = f[0];
@@ -282,7 +277,7 @@ fn reference_tables_match_the_closed_forms() {
             assert!((t0 - f[7]).abs() < 2e-3, "force-free t_c at ζ={zeta}: {t0} vs {}", f[7]);
         }
     }
-    let incl = reference_file("dem_incline_rolling_sliding_analytic.csv").unwrap();
+    let incl = reference_file("dem_incline_rolling_sliding_analytic.csv");
     for r in rows(&incl) {
         let shape = match r[0].as_str() {
             "disk2D" => Shape::Disk,
@@ -501,7 +496,7 @@ fn shaken_lump_speed(dt: f64) -> (f64, usize) {
 
 #[test]
 fn the_stability_guard_matches_the_paper_lump() {
-    // DESIGN §3.3: stable at 5e-7 s, unstable at 2e-6 s; the dashpot limit
+    // The paper lump (docs/physics.md §15): stable at 5e-7 s, unstable at 2e-6 s; the dashpot limit
     // 2 m/(Z η_n) = 2 × 0.265/(6 × 1e5) = 8.8e-7 s sits between.
     let (v_ok, w_ok) = shaken_lump_speed(5e-7);
     assert!(v_ok < 2e-3 && w_ok == 0, "5e-7 s: speed {v_ok}, {w_ok} warnings");

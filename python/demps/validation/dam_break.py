@@ -39,7 +39,6 @@ from ..simulation import Simulation
 
 MIN_NEIGHBOURS = 3
 T_WINDOW = (0.8, 3.1)
-REFERENCE = "reference/validation"
 
 
 def _read_reference(path: Path) -> np.ndarray:
@@ -48,16 +47,9 @@ def _read_reference(path: Path) -> np.ndarray:
 
 
 def reference_dir() -> Path:
-    """The shared reference data: beside the repository (../shared) or in
-    DEMPS_REFERENCE."""
-    import os
-
-    env = os.environ.get("DEMPS_REFERENCE")
-    for cand in ([Path(env)] if env else []) + [Path("../shared") / REFERENCE, Path("shared") / REFERENCE]:
-        if cand.is_dir():
-            return cand
-    raise FileNotFoundError("Martin & Moyce reference data not found: set DEMPS_REFERENCE to the "
-                            "folder holding martin_moyce1952_table2_n2_2_front.csv")
+    """The measurements demps validates against, shipped with the package
+    (validation/data/, each file with its source in its header)."""
+    return Path(__file__).resolve().parent / "data"
 
 
 @dataclass

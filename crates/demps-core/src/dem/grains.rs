@@ -4,7 +4,7 @@ use super::kinematics::Spin;
 use crate::vector::Vector;
 
 /// The solid grains: disks of unit depth in 2D, spheres in 3D
-/// (DESIGN §3.3). In a coupled run these are the solid MPS particles.
+/// (docs/physics.md §15). In a coupled run these are the solid MPS particles.
 #[derive(Clone, Debug, Default)]
 pub struct Grains<const D: usize> {
     pub pos: Vec<Vector<D>>,

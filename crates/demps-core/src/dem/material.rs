@@ -1,6 +1,6 @@
 //! Contact parameters of a solid material and of a pair of materials.
 //!
-//! Units follow DESIGN §3: in 2D a "disk" is a cylinder of unit depth, so
+//! Units (docs/physics.md, Conventions): in 2D a "disk" is a cylinder of unit depth, so
 //! stiffnesses are N/m and dashpots N·s/m per metre of depth, and masses are
 //! ρ V with V = l0² × 1 m.
 

@@ -473,7 +473,7 @@ impl<const D: usize> Dem<D> {
         (0..self.grains.len()).map(|i| self.pairs.active_count(i)).collect()
     }
 
-    /// The explicit limits that a sub-step `dt` exceeds (DESIGN §3.3): the
+    /// The explicit limits that a sub-step `dt` exceeds (docs/physics.md §15): the
     /// spring, δt < 2√(m/k_n), and the dashpot, δt < 2m/(Z η_n), with m the
     /// smallest grain mass and Z the largest coordination number now (at
     /// least 1). Each warning says by how much and how many sub-steps would do.
