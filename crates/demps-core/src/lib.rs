@@ -6,9 +6,10 @@
 //!
 //! Layout: [`neighbour`] (cell grid, neighbour list) · [`mps`] (weight,
 //! operators, surface test, PPE) · [`linalg`] (CSR, preconditioners, PCG)
-//! · [`scheme`] (which pieces a run uses) · [`solver`] (the time step)
-//! · [`dem`] (contact law, grains, sub-cycled integrator) · [`framework`]
-//! (what acts on the solid phase after the MPS step: DEM or rigid bodies).
+//! · [`scheme`] (which pieces a run uses) · [`solver`] (the time step in
+//! named phases) · [`dem`] (contact law, grains, sub-cycled integrator)
+//! · [`framework`] (the solid models and their hooks in the step: DEM or
+//! rigid bodies) · [`state`] (a run's state as named arrays).
 
 pub mod dem;
 pub mod error;
