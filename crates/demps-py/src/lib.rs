@@ -398,7 +398,7 @@ impl Simulation {
     /// "none", "dem" or "rigid".
     #[getter]
     fn solids(&self) -> &'static str {
-        on_dim!(&self.inner, s => s.solids.name())
+        on_dim!(&self.inner, s => s.solids().name())
     }
 
     /// Whether the DEM contact forces act on the solids (dem-mps only).

@@ -105,8 +105,9 @@ pub struct Simulation<const D: usize> {
     /// Time step of the next step.
     pub dt: f64,
     pub last: StepStats,
-    /// The solid model of the framework ([`NoSolids`] for fluid and two-fluid).
-    pub solids: Box<dyn SolidModel<D>>,
+    /// The solid model of the framework ([`NoSolids`] for fluid and
+    /// two-fluid); installed by `set_solids`, which also marks its particles.
+    pub(crate) solids: Box<dyn SolidModel<D>>,
     neighbours: NeighbourCache<D>,
     pressure: PressureSolver,
     ws: Workspace<D>,
@@ -214,6 +215,11 @@ impl<const D: usize> Simulation<D> {
         self.particles.body.clear();
         model.attach(&mut self.particles);
         self.solids = Box::new(model);
+    }
+
+    /// The solid model of the run.
+    pub fn solids(&self) -> &dyn SolidModel<D> {
+        self.solids.as_ref()
     }
 
     /// The solid model, if it is an `M` (the binding's typed access to a
