@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from . import frameworks as F
 from . import params as P
 
 if sys.version_info >= (3, 11):
@@ -222,7 +223,8 @@ class Case:
         if framework is not None and framework != self.framework:
             d = self.resolved()
             d["case"]["framework"] = framework
-            if framework in ("dem", "dem-mps"):
+            spec = F.find(framework)  # an unknown name is refused by from_dict
+            if spec is not None and spec.uses_dem:
                 d.setdefault("dem", {})
             else:
                 d.pop("dem", None)
@@ -255,14 +257,19 @@ class Case:
         return list(self.materials)
 
     @property
+    def framework_spec(self) -> F.Framework:
+        """What the framework is (`demps.frameworks`)."""
+        return F.get(self.framework)
+
+    @property
     def has_solids(self) -> bool:
         """The framework moves a solid phase with the MPS step."""
-        return self.framework in P.SOLID_FRAMEWORKS
+        return self.framework_spec.solid_phase
 
     def is_solid(self, material: str) -> bool:
         """Particles of `material` are the solid phase of this run."""
-        return self.framework == "dem" or (self.has_solids
-                                           and self.materials[material].phase == "solid")
+        spec = self.framework_spec
+        return spec.dry or (spec.solid_phase and self.materials[material].phase == "solid")
 
     @property
     def water_level(self) -> float:
@@ -550,6 +557,7 @@ class _Loader:
                                                 "directory runs/<name>)")
         description = c["description"]
         framework = c["framework"]
+        spec = F.get(framework)
 
         scheme = self.scheme(self.table(d, "scheme", "scheme", False))
         l0 = self.section(self.table(d, "particles", "particles", True),
@@ -580,20 +588,20 @@ class _Loader:
             raise self.error("geometry.block", problem="add at least one [[geometry.block]]"
                              " or [[geometry.lump]]")
         dem_raw = self.table(d, "dem", "dem", False)
-        if dem_raw and framework not in ("dem", "dem-mps"):
-            raise self.error("dem", dem_raw, 'applies to case.framework = "dem" or "dem-mps" '
+        if dem_raw and not spec.uses_dem:
+            allowed = " or ".join(f'"{n}"' for n in sorted(F.DEM_SECTION))
+            raise self.error("dem", dem_raw, f'applies to case.framework = {allowed} '
                              f'only (case.framework = "{framework}")')
-        if framework != "dem":
-            materials = self.phases(framework, materials, blocks, lumps)
-        dem = (self.dem(dem_raw, materials, blocks, lumps)
-               if framework in ("dem", "dem-mps") else None)
+        if not spec.dry:
+            materials = self.phases(spec, materials, blocks, lumps)
+        dem = self.dem(dem_raw, materials, blocks, lumps) if spec.uses_dem else None
 
         case = Case(source=self.source, name=name, dim=self.dim, description=description,
                     scheme=scheme, l0=l0, gravity=gravity, time=time, output=output,
                     materials=materials, tank=tank, blocks=blocks, framework=framework,
                     lumps=lumps, dem=dem, checkpoint=checkpoint)
         self.size(case)
-        if framework != "dem":
+        if not spec.dry:
             self.courant(case)
         return case
 
@@ -619,19 +627,19 @@ class _Loader:
                              f"needs {steps:.3g} steps of dt = {dt!r} s; at most "
                              f"{MAX_STEPS:.0e} per run")
 
-    def phases(self, framework: str, materials: dict[str, Material], blocks,
+    def phases(self, spec: F.Framework, materials: dict[str, Material], blocks,
                lumps) -> dict[str, Material]:
         """Check which shapes are liquid and solid; resolve solid viscosities."""
         used = [(f"geometry.block[{i}]", b.material) for i, b in enumerate(blocks)]
         used += [(f"geometry.lump[{i}]", u.material) for i, u in enumerate(lumps)]
         solid = [(k, m) for k, m in used if materials[m].phase == "solid"]
-        if framework == "fluid" and solid:
+        if not spec.solid_phase and solid:
             key, m = solid[0]
             raise self.error(f"materials.{m}.phase", "solid",
-                             f"{key} is solid but case.framework = \"fluid\" has no solid "
-                             f"phase; choose one of {_choices(P.SOLID_FRAMEWORKS)}")
-        if framework in P.SOLID_FRAMEWORKS and not solid:
-            raise self.error("case.framework", framework,
+                             f"{key} is solid but case.framework = \"{spec.name}\" has no solid "
+                             f"phase; choose one of {_choices(F.SOLID)}")
+        if spec.solid_phase and not solid:
+            raise self.error("case.framework", spec.name,
                              'needs a block or lump of a material with phase = "solid"')
         out = dict(materials)
         for key, m in used:

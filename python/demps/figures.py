@@ -28,6 +28,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .frameworks import find as find_framework
 from .geometry import KIND_DUMMY, KIND_FLUID, KIND_SOLID, KIND_WALL
 from .output import RunOutput, VtuFrame, read_pvd, read_vtu
 from .plot import _FLUID_BLUE, _estimate_l0, _run_info, _slab, find_frames
@@ -91,7 +92,8 @@ def _view(run_dir: Path, frames: list[VtuFrame], slab: bool) -> _View:
     if dim == 3 and slab:
         mid = _mid_layer(frames[0], case)
         frames = [_slab(f, mid, l0) for f in frames]
-    dry = case.get("case", {}).get("framework") == "dem"
+    spec = find_framework(case.get("case", {}).get("framework"))
+    dry = spec is not None and spec.dry
     return _View(frames, 1 if dim == 2 else 2, float(l0), dry)
 
 

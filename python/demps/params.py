@@ -17,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from . import frameworks as _frameworks
+
 __all__ = [
     "REQUIRED",
     "Derived",
@@ -223,10 +225,10 @@ SECTIONS: dict[str, Section] = {
     ]
 }
 
-#: Values of `case.framework`.
-FRAMEWORKS = ("fluid", "two-fluid", "dem-mps", "rigid", "dem")
+#: Values of `case.framework` (declared in demps.frameworks).
+FRAMEWORKS = _frameworks.NAMES
 #: The frameworks in which solid-phase particles move with the MPS step.
-SOLID_FRAMEWORKS = ("two-fluid", "dem-mps", "rigid")
+SOLID_FRAMEWORKS = _frameworks.SOLID
 #: Values of a material's `phase`.
 PHASES = ("liquid", "solid")
 #: Kinematic viscosity of a solid-phase material that sets none [m^2/s]:
