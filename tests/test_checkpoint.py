@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from demps.case import Case, load_case
-from demps.checkpoint import (list_checkpoints, read_checkpoint, resume_run,
-                              write_checkpoint)
+from demps.checkpoint import list_checkpoints, read_checkpoint, write_checkpoint
+from demps.orchestrate import resume_run
 from demps.output import read_pvd, read_vtu
 
 pytest.importorskip("demps._core")
@@ -95,7 +95,7 @@ def _run_then_resume(case: Case, at: int) -> None:
     """Run `case` (checkpoints in its output directory a), copy a to b as a
     kill right after the checkpoint at step `at` leaves it, resume b and
     compare it with a."""
-    from demps.dem_simulation import open_simulation
+    from demps import open_simulation
 
     a = Path(case.output.directory)
     open_simulation(case).run(quiet=True)
@@ -152,7 +152,7 @@ def test_a_run_killed_at_any_instant_resumes_from_its_last_complete_checkpoint(t
 
 
 def test_resume_refuses_what_it_cannot_continue_with_one_line(tmp_path):
-    from demps.dem_simulation import open_simulation
+    from demps import open_simulation
 
     cli = [sys.executable, "-m", "demps", "resume"]
 
@@ -201,7 +201,7 @@ def test_a_checkpoint_write_leaves_the_previous_one_when_it_cannot_finish(tmp_pa
                                                                            monkeypatch):
     """A write that dies half-way (here: an error inside the HDF5 writer)
     leaves only a .tmp file, which no reader lists."""
-    from demps.dem_simulation import open_simulation
+    from demps import open_simulation
 
     run = tmp_path / "r"
     sim = open_simulation(case_with_checkpoints("cases/mud_drop.toml", 0, end=0.005, out=run))
@@ -218,7 +218,7 @@ def test_a_checkpoint_write_leaves_the_previous_one_when_it_cannot_finish(tmp_pa
 
 
 def test_a_new_run_in_an_old_run_directory_drops_the_old_checkpoints(tmp_path):
-    from demps.dem_simulation import open_simulation
+    from demps import open_simulation
 
     run = tmp_path / "r"
     long = case_with_checkpoints("cases/mud_drop.toml", 10, end=0.01, out=run)
@@ -232,7 +232,7 @@ def test_a_new_run_in_an_old_run_directory_drops_the_old_checkpoints(tmp_path):
 def test_an_interrupt_between_a_chunk_and_its_frame_loses_no_frame(tmp_path, monkeypatch):
     """Ctrl-C right after the core reached an output time, before the frame
     of that time was written: the resumed run writes it."""
-    from demps.dem_simulation import open_simulation
+    from demps import open_simulation
     from demps.output import RunOutput
 
     a, b = tmp_path / "a", tmp_path / "b"

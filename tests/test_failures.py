@@ -73,7 +73,7 @@ def test_a_failing_run_stops_with_one_line_failure_json_and_a_checkpoint(tmp_pat
 def _inject(case_path: Path, out: Path, particle: int, velocity) -> tuple:
     """A mud drop whose particle `particle` gets `velocity` before the run."""
     from demps.case import load_case
-    from demps.dem_simulation import open_simulation
+    from demps import open_simulation
 
     sim = open_simulation(load_case(case_path).with_overrides(end=0.01, directory=str(out)))
     st = sim.state()
@@ -114,7 +114,7 @@ def test_nan_a_particle_through_a_wall_and_courant_are_caught_at_their_step(tmp_
 
 def test_a_run_that_succeeds_after_a_failure_removes_the_old_report(tmp_path):
     from demps.case import load_case
-    from demps.dem_simulation import open_simulation
+    from demps import open_simulation
 
     out = tmp_path / "run"
     out.mkdir()

@@ -143,7 +143,7 @@ def tuned_case(draw):
 
 
 def _run_a_few_steps(case: Case, out: Path) -> None:
-    from demps.dem_simulation import open_simulation
+    from demps import open_simulation
     from demps.native import is_simulation_error
 
     end = case.time.dt * STEPS

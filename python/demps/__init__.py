@@ -13,32 +13,26 @@ loaded when a `Simulation` is built.
 """
 
 import os as _os
-from importlib import metadata as _metadata
 
 # numpy's BLAS threads spin for a while after each call and would take the
 # cores from the core's own worker pool; demps does no heavy BLAS work.
 # (Takes effect only when demps is imported before numpy.)
 _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-try:
-    __version__ = _metadata.version("demps")
-except _metadata.PackageNotFoundError:  # running from a source tree, not installed
-    __version__ = "0.0.0+unknown"
-
+from ._version import __version__
 from .case import Case, CaseError, load_case
-from .native import CoreNotBuiltError
-from .dem_simulation import DemSimulation, open_simulation
+from .native import CoreNotBuiltError, load_core as _load_core
+from .dem_simulation import DemSimulation
 from .simulation import Simulation
+from .orchestrate import open_simulation, resume_run
 
 __all__ = ["__version__", "Case", "CaseError", "CoreNotBuiltError", "DemSimulation",
-           "Simulation", "open_simulation",
+           "Simulation", "open_simulation", "resume_run",
            "SimulationError", "load_case"]
 
 
 def __getattr__(name):
     # _core.SimulationError without importing the core at package import time
     if name == "SimulationError":
-        from .native import load_core
-
-        return load_core().SimulationError
+        return _load_core().SimulationError
     raise AttributeError(f"module 'demps' has no attribute {name!r}")

@@ -37,6 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ._version import __version__
+from .native import core_version
+
 __all__ = ["CHECKPOINT_DIR", "FORMAT", "FORMAT_VERSION", "Checkpoint", "CheckpointError",
            "write_checkpoint", "read_checkpoint", "list_checkpoints", "latest_checkpoint", "step_of",
            "prune_checkpoints", "Checkpointer"]
@@ -66,6 +69,8 @@ class Checkpoint:
 
 
 def _h5py():
+    # Imported when a checkpoint is read or written, not with the package:
+    # h5py is slow to import and `demps --help` or `demps info` need none.
     import h5py
 
     return h5py
@@ -110,9 +115,6 @@ def write_checkpoint(run_dir: str | Path, sim, *, kind: str, run: dict) -> Path:
 
 
 def _write(h5py, tmp: Path, sim, kind: str, state: dict, run: dict) -> None:
-    from . import __version__
-    from .native import core_version
-
     with h5py.File(tmp, "w") as f:
         a = f.attrs
         a["format"] = FORMAT
@@ -250,35 +252,3 @@ class Checkpointer:
             prune_checkpoints(self.run_dir, self.keep)
         return path
 
-
-def resume_run(run_dir: str | Path, *, checkpoint: str | Path | None = None,
-               end: float | None = None, threads: int | None = None, progress: bool = True,
-               quiet: bool = False):
-    """Continue the run in `run_dir` from `checkpoint` (default: its newest
-    resumable one) to `end` (default: the end the run was asked for); the
-    output files continue where the checkpoint was taken. Returns the
-    runner's RunResult."""
-    from .case import Case
-    from .dem_simulation import open_simulation
-    from .runner import run
-
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise FileNotFoundError(2, "no such run directory", str(run_dir))
-    path = Path(checkpoint) if checkpoint is not None else latest_checkpoint(run_dir)
-    if path is None:
-        raise CheckpointError(f"{run_dir}: no checkpoint to resume from in "
-                              f"{run_dir / CHECKPOINT_DIR}")
-    ck = read_checkpoint(path)
-    end = float(ck.run.get("end", ck.case["time"]["end"])) if end is None else float(end)
-    if not end > ck.time:
-        raise CheckpointError(f"{path}: the checkpoint is at t = {ck.time:.6g} s, the end "
-                              f"{end:.6g} s is not after it (give a later --end)")
-    case = Case.from_dict(ck.case, source=ck.case_source or str(path))
-    case = case.with_overrides(end=end, directory=str(run_dir))
-    sim = open_simulation(case, threads=threads)
-    try:
-        sim.restore({"core": ck.state, "front": ck.front})
-    except ValueError as e:
-        raise CheckpointError(f"{path}: does not fit its case: {e}") from None
-    return run(sim, end=end, out_dir=run_dir, progress=progress, quiet=quiet, resume=ck)

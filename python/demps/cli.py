@@ -25,9 +25,21 @@ from __future__ import annotations
 import argparse
 import sys
 import traceback
+from pathlib import Path
 
-from .case import CaseError
-from .native import CoreNotBuiltError, is_simulation_error
+from . import frameworks
+from ._version import __version__
+from .case import CaseError, load_case
+from .checkpoint import CheckpointError
+from .compare import AFTER_IMPACT, compare, format_table, impact_time, read_solid_metrics
+from .figures import contacts_figure
+from .info import summary
+from .native import CoreNotBuiltError, core_version, is_simulation_error
+from .orchestrate import resume_run, run_case
+from .params import SCHEMES, lookup
+from .plot import find_frames, movie_run, plot_run
+from .reference import defaults_toml
+from .validation import dam_break, hydrostatic
 
 __all__ = ["main", "build_parser", "DEFAULT_CASE"]
 
@@ -57,9 +69,6 @@ def _positive_int(s: str) -> int:
 
 
 def _version_text() -> str:
-    from . import __version__
-    from .native import core_version
-
     core = core_version()
     return f"demps {__version__} (core {core if core else 'not built'})"
 
@@ -114,8 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "print their solid metrics.")
     c.add_argument("case", nargs="?", default=DEFAULT_CASE, metavar="CASE",
                    help=f"case file (default: {DEFAULT_CASE})")
-    c.add_argument("--models", default="dem-mps,two-fluid,rigid", metavar="A,B,...",
-                   help="frameworks to run, one row each (default: dem-mps,two-fluid,rigid)")
+    c.add_argument("--models", default=",".join(frameworks.COMPARED), metavar="A,B,...",
+                   help="frameworks to run, one row each (default: %(default)s)")
     c.add_argument("--out", metavar="DIR",
                    help="runs go to DIR/<framework>, the figure to DIR/fig2_compare.png "
                         "(default: runs/<case name>_compare)")
@@ -167,8 +176,6 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("run", metavar="RUN", help="run directory (holds run.json)")
     i.set_defaults(func=_cmd_info)
 
-    from .params import SCHEMES, lookup
-
     d = sub.add_parser("show-defaults", parents=[debug], help="print a commented case with "
                        "every key and its default",
                        description="Print a complete case file: every section and key with "
@@ -185,35 +192,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(args) -> int:
-    from .case import load_case
-    from .dem_simulation import open_simulation
-
     case = load_case(args.case).with_overrides(end=args.end, directory=args.out)
-    sim = open_simulation(case, threads=args.threads)
-    sim.run(progress=not args.quiet, quiet=args.quiet)
+    run_case(case, threads=args.threads, progress=not args.quiet, quiet=args.quiet)
     return EXIT_OK
 
 
 def _cmd_resume(args) -> int:
-    from .checkpoint import resume_run
-
     resume_run(args.run, checkpoint=args.checkpoint, end=args.end, threads=args.threads,
                progress=not args.quiet, quiet=args.quiet)
     return EXIT_OK
 
 
 def _cmd_compare(args) -> int:
-    from pathlib import Path
-
-    from .case import load_case
-    from .compare import compare, format_table
-    from .params import SOLID_FRAMEWORKS
-
     models = [m.strip() for m in args.models.split(",") if m.strip()]
-    bad = [m for m in models if m not in SOLID_FRAMEWORKS]
+    bad = [m for m in models if m not in frameworks.SOLID]
     if bad or not models:
         raise CaseError("--models", None, args.models,
-                        f"must be a comma list of {', '.join(SOLID_FRAMEWORKS)}")
+                        f"must be a comma list of {', '.join(frameworks.SOLID)}")
     case = load_case(args.case).with_overrides(end=args.end)
     out = Path(args.out) if args.out else Path("runs") / f"{case.name}_compare"
     result = compare(case, models, out, threads=args.threads, progress=not args.quiet,
@@ -226,8 +221,6 @@ def _cmd_compare(args) -> int:
 def _cmd_plot(args) -> int:
     if args.contacts:
         return _plot_contacts(args)
-    from .plot import movie_run, plot_run
-
     if args.movie:
         mp4 = movie_run(args.run, color=args.color, frames=args.frames, out_dir=args.out,
                         fps=args.fps)
@@ -240,12 +233,6 @@ def _cmd_plot(args) -> int:
 
 
 def _plot_contacts(args) -> int:
-    from pathlib import Path
-
-    from .compare import AFTER_IMPACT, impact_time, read_solid_metrics
-    from .figures import contacts_figure
-    from .plot import find_frames
-
     run_dir, _ = find_frames(args.run)
     if args.times:
         try:
@@ -268,11 +255,6 @@ def _plot_contacts(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from pathlib import Path
-
-    from .case import load_case
-    from .validation import dam_break, hydrostatic
-
     schemes = [x.strip() for x in args.schemes.split(",") if x.strip()]
     doc = Path(args.doc)
     if args.name in ("hydrostatic", "all"):
@@ -313,15 +295,11 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_info(args) -> int:
-    from .info import summary
-
     sys.stdout.write(summary(args.run))
     return EXIT_OK
 
 
 def _cmd_show_defaults(args) -> int:
-    from .reference import defaults_toml
-
     sys.stdout.write(defaults_toml(args.scheme, args.dim))
     return EXIT_OK
 
@@ -337,8 +315,6 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the `demps` script; returns the exit code."""
     args = build_parser().parse_args(argv)
     debug = getattr(args, "debug", False)
-    from .checkpoint import CheckpointError
-
     try:
         return args.func(args)
     except KeyboardInterrupt as e:

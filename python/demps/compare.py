@@ -18,6 +18,9 @@ from pathlib import Path
 from typing import Sequence
 
 from .case import Case
+from .figures import compare_figure
+from .frameworks import SOLID
+from .orchestrate import run_case
 from .output import RunOutput
 
 __all__ = ["AFTER_IMPACT", "impact_time", "read_solid_metrics", "metrics_at", "compare"]
@@ -30,7 +33,7 @@ def read_solid_metrics(run_dir: str | Path) -> list[dict[str, float]]:
     path = Path(run_dir) / RunOutput.SOLID_CSV
     if not path.is_file():
         raise FileNotFoundError(f"{run_dir}: no {RunOutput.SOLID_CSV} (written by runs with a "
-                                "solid phase: two-fluid, dem-mps, rigid)")
+                                f"solid phase: {', '.join(SOLID)})")
     with open(path, newline="", encoding="utf-8") as f:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
@@ -57,16 +60,13 @@ def compare(case: Case, models: Sequence[str], out: str | Path, *, threads: int 
     """Run `case` in each framework of `models`, draw Fig. 2 and return
     {"figure", "impact", "times", "runs": {model: dir}, "metrics": {model: [rows]},
     "wall_seconds": {model: s}}."""
-    from .dem_simulation import open_simulation
-    from .figures import compare_figure
-
     out = Path(out)
     runs, wall = {}, {}
     for m in models:
         c = case.with_overrides(framework=m, directory=str(out / m))
         if not quiet:
             print(f"demps: compare: {m}", flush=True)
-        r = open_simulation(c, threads=threads).run(progress=progress, quiet=quiet)
+        r = run_case(c, threads=threads, progress=progress, quiet=quiet)
         runs[m], wall[m] = Path(r.out_dir), r.wall_seconds
     table = {m: read_solid_metrics(d) for m, d in runs.items()}
     impacts = [impact_time(rows) for rows in table.values()]

@@ -23,35 +23,24 @@ from typing import Any
 
 import numpy as np
 
+from .attachments import dem_materials, dem_walls
 from .case import Case
+from .frameworks import Engine
 from .geometry import KIND_FLUID, KIND_WALL, Particles, build_particles
 from .native import load_core
-from .simulation import CoreRun, Simulation
+from .simulation import CoreRun
 
-__all__ = ["DemSimulation", "DEM_DIAGNOSTICS_COLUMNS", "dem_materials", "open_simulation"]
+__all__ = ["DemSimulation", "DEM_DIAGNOSTICS_COLUMNS", "dem_materials"]
 
 DEM_DIAGNOSTICS_COLUMNS = ("time", "dt", "substeps", "max_speed", "contacts", "bonds",
                            "broken_total", "rebuilds", "max_overlap", "kinetic_energy",
                            "rotational_energy", "spring_energy", "potential_energy")
 
 
-def dem_materials(case: Case, first_grain_material: int) -> tuple[list[dict], int]:
-    """The DEM material table of a case (file order) and the index of the
-    wall contacts' material: dem.wall_material, or the first grain material
-    without cohesion (mud does not glue to the tank), appended."""
-    names = list(case.materials)
-    materials = [dict(case.materials[m].contact) for m in names]
-    if case.dem.wall_material is not None:
-        return materials, names.index(case.dem.wall_material)
-    materials.append({**materials[first_grain_material], "cohesion": False})
-    return materials, len(materials) - 1
-
-
 class DemSimulation(CoreRun):
     """A dry DEM case and its `_core.DemSimulation`."""
 
     diagnostics_columns = DEM_DIAGNOSTICS_COLUMNS
-    has_contacts = True
     front_state = (*CoreRun.front_state, "_rebuilds")
 
     def __init__(self, case: Case, particles: Particles, core_sim: Any, grain_index: np.ndarray,
@@ -68,7 +57,7 @@ class DemSimulation(CoreRun):
 
     @classmethod
     def from_case(cls, case: Case, *, threads: int | None = None) -> "DemSimulation":
-        if case.framework != "dem" or case.dem is None:
+        if case.framework_spec.engine is not Engine.DEM or case.dem is None:
             raise ValueError(f"{case.source}: case.framework is {case.framework!r}, not \"dem\"")
         core = load_core()
         if threads is not None:
@@ -88,12 +77,7 @@ class DemSimulation(CoreRun):
             "domain_min": lo,
             "domain_max": hi,
         }
-        wall_arg = {
-            "positions": np.ascontiguousarray(p.positions[walls]),
-            "radius": 0.5 * p.diameter[walls],
-            "material": np.full(len(walls), wall_mat, dtype=np.uint16),
-            "ids": walls.astype(np.uint32),
-        }
+        wall_arg = dem_walls(p, walls, wall_mat)
         sim = core.DemSimulation(
             dim, np.ascontiguousarray(p.positions[grains]), np.ascontiguousarray(p.velocities[grains]),
             0.5 * p.diameter[grains], p.density[grains] * l0 ** dim,
@@ -186,10 +170,3 @@ class DemSimulation(CoreRun):
     def __repr__(self) -> str:
         return (f"<demps.DemSimulation {self.case.name!r} dim={self.dim} "
                 f"grains={self.num_particles} t={self.time:.6g}>")
-
-
-def open_simulation(case: Case, *, threads: int | None = None):
-    """The simulation class the case's framework asks for."""
-    if case.framework == "dem":
-        return DemSimulation.from_case(case, threads=threads)
-    return Simulation.from_case(case, threads=threads)

@@ -33,6 +33,9 @@ from typing import Iterable
 
 import numpy as np
 
+from .checkpoint import CHECKPOINT_DIR
+from .solid_metrics import SOLID_METRICS_COLUMNS
+
 __all__ = ["VTK_VERTEX", "VTK_LINE", "write_vtu_lines", "DIAGNOSTICS_COLUMNS", "VtuFrame", "write_vtu", "read_vtu",
            "PvdWriter", "read_pvd", "DiagnosticsCsv", "write_json", "frame_arrays",
            "RunOutput"]
@@ -333,13 +336,17 @@ class RunOutput:
 
     def __init__(self, out_dir: str | Path, fields: Iterable[str],
                  columns: Iterable[str] = DIAGNOSTICS_COLUMNS, contacts: bool = False,
-                 solids: bool = False, resume_at: float | None = None):
-        """resume_at: continue the output of a run resumed at that time: every
+                 solids: bool = False, resume_at: float | None = None, grains: bool = False):
+        """contacts: write the DEM's contact frames and broken_bonds.csv;
+        solids: solid_metrics.csv; grains: the frames of a dry DEM run (its
+        own points and arrays: `sim.frame_points`, `sim.frame_arrays`).
+        resume_at: continue the output of a run resumed at that time: every
         file keeps its records up to it and drops later ones (written after
         the checkpoint by the run that stopped). None: a new run, whose
         frames replace any of an earlier run in the directory."""
         self.dir = Path(out_dir)
         self.fields = tuple(fields)
+        self.grains = grains
         self.frame_dir = self.dir / self.FRAME_DIR
         self.frame_dir.mkdir(parents=True, exist_ok=True)
         if resume_at is None:
@@ -347,8 +354,6 @@ class RunOutput:
                 for stale in self.frame_dir.glob(pattern):
                     stale.unlink()
             # ... and its checkpoints, which `demps resume` would take for this run's
-            from .checkpoint import CHECKPOINT_DIR
-
             for stale in (self.dir / CHECKPOINT_DIR).glob("*.h5*"):
                 stale.unlink()
         r = resume_at
@@ -359,8 +364,6 @@ class RunOutput:
                        if contacts else None)
         self.solid_csv = None
         if solids:
-            from .solid_metrics import SOLID_METRICS_COLUMNS
-
             self.solid_csv = DiagnosticsCsv(self.dir / self.SOLID_CSV, SOLID_METRICS_COLUMNS, r)
         self.frames = len(self.pvd.entries)
 
@@ -378,7 +381,7 @@ class RunOutput:
     def write_frame(self, sim) -> Path:
         """The particle frame (and, for a DEM run, the contact network)."""
         path = self.frame_dir / f"particles_{self.frames:06d}.vtu"
-        if hasattr(sim, "frame_arrays"):
+        if self.grains:
             write_vtu(path, sim.frame_points(), sim.frame_arrays(self.fields), time=sim.time)
         else:
             write_vtu(path, sim.positions(), frame_arrays(sim, self.fields), time=sim.time)

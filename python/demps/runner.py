@@ -20,8 +20,10 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .native import core_version
-from .output import RunOutput
+from ._version import __version__
+from .checkpoint import Checkpointer, latest_checkpoint
+from .native import core_version, is_simulation_error
+from .output import RunOutput, write_json
 from .progress import format_duration, make_reporter
 
 __all__ = ["RunResult", "output_times", "run"]
@@ -65,7 +67,8 @@ def _now() -> str:
 def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         progress: bool = True, quiet: bool = False, stream=None,
         resume=None) -> RunResult:
-    """Run `sim` (a demps.Simulation) to `end` writing its output directory.
+    """Run `sim` (a demps.Simulation or DemSimulation: a `CoreRun`) to `end`
+    writing its output directory.
 
     end: default the case's time.end; out_dir: default output.directory.
     progress: bar on a terminal (lines otherwise); False: lines; quiet: no
@@ -76,21 +79,16 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
     writes failure.json and propagates (as _core.SimulationError) after
     run.json records status "failed".
     """
-    from . import __version__
-    from .checkpoint import Checkpointer
-    from .output import DIAGNOSTICS_COLUMNS
-
     case = sim.case
+    spec = case.framework_spec
     end = case.time.end if end is None else float(end)
     t0 = sim.time
-    dem = getattr(sim, "has_contacts", False)
     out = RunOutput(out_dir if out_dir is not None else case.output.directory,
-                    case.output.fields,
-                    columns=getattr(sim, "diagnostics_columns", DIAGNOSTICS_COLUMNS),
-                    contacts=dem, solids=case.has_solids,
+                    case.output.fields, columns=sim.diagnostics_columns,
+                    contacts=spec.contacts, solids=spec.solid_metrics, grains=spec.dry,
                     resume_at=None if resume is None else t0)
     (out.dir / FAILURE_JSON).unlink(missing_ok=True)
-    warnings = sim.warnings() if hasattr(sim, "warnings") else []
+    warnings = sim.warnings()
     if not quiet:
         for w in warnings:
             print(f"demps: warning: {w}", file=sys.stderr, flush=True)
@@ -113,7 +111,7 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         "counts": {k: int(v) for k, v in
                    zip(("fluid", "wall", "dummy", "lost", "solid"),
                        (sim.particles.count(i) for i in range(5)))},
-        "initial_bonds": int(getattr(sim, "initial_bonds", 0)),
+        "initial_bonds": int(sim.initial_bonds),
         "start_time": before.get("start_time", _now()),
         "end_time": None,
         "sim_time_start": before.get("sim_time_start", t0),
@@ -158,7 +156,7 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
 
     def collect_broken() -> None:
         """Bonds broken since the last collection, into broken_bonds.csv."""
-        if dem:
+        if spec.contacts:
             out.write_broken(sim.take_broken())
 
     def write_outputs() -> None:
@@ -257,16 +255,11 @@ FAILURE_JSON = "failure.json"
 def _report_failure(e: BaseException, sim, run_dir: Path, checkpoint) -> None:
     """failure.json and a checkpoint of the state the run failed in; the
     file's path is attached to the exception as `failure_json`."""
-    from .native import is_simulation_error
-    from .output import write_json
-
     ck = None
     try:
         ck = os.path.relpath(checkpoint("failure"), run_dir)
     except Exception as ce:  # noqa: BLE001 - report the failure even if this fails
         ck = f"not written: {type(ce).__name__}: {ce}"
-    from .checkpoint import latest_checkpoint
-
     last = latest_checkpoint(run_dir)
     simulated = is_simulation_error(e)
     report = {

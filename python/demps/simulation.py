@@ -30,21 +30,28 @@ from typing import Any
 
 import numpy as np
 
+from .attachments import ATTACH
 from .case import Case, load_case
 from .geometry import (KIND_DUMMY, KIND_FLUID, KIND_LOST, KIND_SOLID, KIND_WALL, Particles,
                        build_particles)
 from .native import load_core
+from .output import DIAGNOSTICS_COLUMNS
+from .runner import run as run_loop
+from .solid_metrics import solid_metrics
 
 __all__ = ["CoreRun", "Simulation"]
 
 
 class CoreRun(ABC):
     """What every run in the core offers the run loop: a `case`, the core
-    object `core` (with time, dt, step_count) and `from_case`, which each
-    kind of run (`Simulation`, `DemSimulation`) defines."""
+    object `core` (with time, dt, step_count), the columns of its
+    diagnostics and `from_case` and `warnings`, which each kind of run
+    (`Simulation`, `DemSimulation`) defines."""
 
     case: Case
     core: Any
+    #: The keys of `diagnostics()`: the columns of diagnostics.csv.
+    diagnostics_columns: tuple[str, ...]
 
     @classmethod
     @abstractmethod
@@ -71,6 +78,15 @@ class CoreRun(ABC):
     @property
     def dim(self) -> int:
         return self.case.dim
+
+    @property
+    def has_contacts(self) -> bool:
+        """A DEM runs (the framework's): contacts and bonds are written."""
+        return self.case.framework_spec.contacts
+
+    @abstractmethod
+    def warnings(self) -> list[str]:
+        """The explicit stability limits the run exceeds (the run loop says them)."""
 
     #: Attributes of the Python side that a checkpoint keeps (counters that
     #: the output continues).
@@ -106,13 +122,13 @@ class CoreRun(ABC):
             out_dir: str | Path | None = None, quiet: bool = False):
         """Run to `end` (default: the case's time.end) writing output to
         `out_dir` (default: the case's output.directory). See `demps.runner.run`."""
-        from .runner import run
-
-        return run(self, end=end, out_dir=out_dir, progress=progress, quiet=quiet)
+        return run_loop(self, end=end, out_dir=out_dir, progress=progress, quiet=quiet)
 
 
 class Simulation(CoreRun):
     """A case and its `_core.Simulation`. Build one with `from_case`/`from_file`."""
+
+    diagnostics_columns = DIAGNOSTICS_COLUMNS
 
     def __init__(self, case: Case, particles: Particles, core_sim: Any):
         self.case = case
@@ -137,49 +153,18 @@ class Simulation(CoreRun):
         sim = core.Simulation(case.dim, p.positions, p.velocities, p.kind, p.density,
                               p.viscosity, case.sim_params())
         out = cls(case, p, sim)
-        if case.framework == "dem-mps":
-            out.initial_bonds = out._attach_dem()
-        elif case.framework == "rigid":
-            solid = p.kind == KIND_SOLID
-            sim.attach_rigid([np.flatnonzero(solid & (p.shape == s)).astype(np.uint32).tolist()
-                              for s in np.unique(p.shape[solid])])
+        attach = ATTACH.get(case.framework_spec.attachment)
+        if attach is not None:
+            out.initial_bonds = attach(case, p, sim)
         return out
 
-    def _attach_dem(self) -> int:
-        """The DEM of dem-mps on the solid particles (see the module docs)."""
-        from .dem_simulation import dem_materials
-
-        case, p = self.case, self.particles
-        grains = np.flatnonzero(p.kind == KIND_SOLID)
-        walls = (np.flatnonzero(p.kind == KIND_WALL) if case.dem.wall_contacts
-                 else np.array([], dtype=np.int64))
-        materials, wall_mat = dem_materials(case, int(p.material[grains[0]]))
-        wall_arg = {
-            "positions": np.ascontiguousarray(p.positions[walls]),
-            "radius": 0.5 * p.diameter[walls],
-            "material": np.full(len(walls), wall_mat, dtype=np.uint16),
-            "ids": walls.astype(np.uint32),
-        }
-        params = {"substeps": case.dem.substeps, "skin": case.dem.skin * case.l0,
-                  "max_overlap": case.dem.max_overlap}
-        return int(self.core.attach_dem(grains.astype(np.uint32), 0.5 * p.diameter[grains],
-                                        p.material[grains].astype(np.uint16), wall_arg,
-                                        materials, params, case.dem.bond_tolerance))
-
     # -- the solid framework --
-    @property
-    def has_contacts(self) -> bool:
-        """A DEM runs on the solids (dem-mps): contacts and bonds are written."""
-        return self.core.solids == "dem"
-
     def warnings(self) -> list[str]:
         """The explicit stability limits the DEM sub-step exceeds (dem-mps)."""
         return list(self.core.stability_warnings()) if self.has_contacts else []
 
     def solid_metrics(self) -> dict:
         """The solid metrics of `demps.solid_metrics` now."""
-        from .solid_metrics import solid_metrics
-
         bonds = None
         if self.has_contacts:
             c = self.contacts()

@@ -1,0 +1,73 @@
+"""How a framework's solids are attached to the core's MPS simulation.
+
+`demps.Simulation.from_case` builds the MPS run of every particle, then
+calls the attachment that the case's framework declares
+(`demps.frameworks.Attachment`) with the case, its particles and the
+`_core.Simulation`; each returns the number of cohesive bonds it made
+(0 without bonds). `dem_materials` is shared with the dry DEM run.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+
+from .case import Case
+from .frameworks import Attachment
+from .geometry import KIND_SOLID, KIND_WALL, Particles
+
+__all__ = ["ATTACH", "attach_dem", "attach_rigid", "dem_materials", "dem_walls"]
+
+
+def dem_materials(case: Case, first_grain_material: int) -> tuple[list[dict], int]:
+    """The DEM material table of a case (file order) and the index of the
+    wall contacts' material: dem.wall_material, or the first grain material
+    without cohesion (mud does not glue to the tank), appended."""
+    names = list(case.materials)
+    materials = [dict(case.materials[m].contact) for m in names]
+    if case.dem.wall_material is not None:
+        return materials, names.index(case.dem.wall_material)
+    materials.append({**materials[first_grain_material], "cohesion": False})
+    return materials, len(materials) - 1
+
+
+def dem_walls(p: Particles, walls: np.ndarray, wall_material: int) -> dict[str, np.ndarray]:
+    """The fixed wall disks of the DEM (the core's `walls` argument)."""
+    return {
+        "positions": np.ascontiguousarray(p.positions[walls]),
+        "radius": 0.5 * p.diameter[walls],
+        "material": np.full(len(walls), wall_material, dtype=np.uint16),
+        "ids": walls.astype(np.uint32),
+    }
+
+
+def attach_dem(case: Case, p: Particles, core_sim: Any) -> int:
+    """dem-mps: the DEM on the solid particles, sub-cycled over each MPS step
+    (grains of the lump's spacing as diameter, mass rho l0^dim, bonded where
+    they touch at the start)."""
+    grains = np.flatnonzero(p.kind == KIND_SOLID)
+    walls = (np.flatnonzero(p.kind == KIND_WALL) if case.dem.wall_contacts
+             else np.array([], dtype=np.int64))
+    materials, wall_mat = dem_materials(case, int(p.material[grains[0]]))
+    params = {"substeps": case.dem.substeps, "skin": case.dem.skin * case.l0,
+              "max_overlap": case.dem.max_overlap}
+    return int(core_sim.attach_dem(grains.astype(np.uint32), 0.5 * p.diameter[grains],
+                                   p.material[grains].astype(np.uint16),
+                                   dem_walls(p, walls, wall_mat), materials, params,
+                                   case.dem.bond_tolerance))
+
+
+def attach_rigid(case: Case, p: Particles, core_sim: Any) -> int:
+    """rigid: each solid block or lump one rigid body (no bonds)."""
+    solid = p.kind == KIND_SOLID
+    core_sim.attach_rigid([np.flatnonzero(solid & (p.shape == s)).astype(np.uint32).tolist()
+                           for s in np.unique(p.shape[solid])])
+    return 0
+
+
+#: The attachment of each `Attachment` that acts on the core (NONE: nothing).
+ATTACH: dict[Attachment, Callable[[Case, Particles, Any], int]] = {
+    Attachment.DEM: attach_dem,
+    Attachment.RIGID: attach_rigid,
+}
