@@ -557,7 +557,6 @@ class _Loader:
                                                 "directory runs/<name>)")
         description = c["description"]
         framework = c["framework"]
-        spec = F.get(framework)
 
         scheme = self.scheme(self.table(d, "scheme", "scheme", False))
         l0 = self.section(self.table(d, "particles", "particles", True),
@@ -588,6 +587,7 @@ class _Loader:
             raise self.error("geometry.block", problem="add at least one [[geometry.block]]"
                              " or [[geometry.lump]]")
         dem_raw = self.table(d, "dem", "dem", False)
+        spec = F.get(framework)
         if dem_raw and not spec.uses_dem:
             allowed = " or ".join(f'"{n}"' for n in sorted(F.DEM_SECTION))
             raise self.error("dem", dem_raw, f'applies to case.framework = {allowed} '
