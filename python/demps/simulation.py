@@ -81,7 +81,7 @@ class CoreRun(ABC):
 
     @property
     def has_contacts(self) -> bool:
-        """A DEM runs (the framework's): contacts and bonds are written."""
+        """The framework runs a DEM: its contacts and bonds are written."""
         return self.case.framework_spec.contacts
 
     @abstractmethod
