@@ -1,9 +1,11 @@
 //! The solid frameworks against what must hold exactly: a rigid body keeps
 //! its shape and, free of torque, its angular momentum; DEM-MPS with the DEM
-//! term off, or with no contact touching, is the two-fluid step bit for bit.
+//! term off, or with no contact touching, is the two-fluid step bit for bit;
+//! a solid model sees its hooks in the step's order, and a failing hook
+//! leaves the run where it was.
 
 use demps_core::dem::{ContactMaterial, Dem, DemParams, Grains, WallDisks};
-use demps_core::framework::{DemCoupling, RigidBodies};
+use demps_core::framework::{DemCoupling, RigidBodies, SolidModel, StepView};
 use demps_core::*;
 
 const L0: f64 = 0.01;
@@ -44,6 +46,14 @@ fn by_id<const D: usize>(s: &Simulation<D>) -> Vec<Vector<D>> {
         x[id as usize] = s.particles.pos[k];
     }
     x
+}
+
+fn velocities_by_id<const D: usize>(s: &Simulation<D>) -> Vec<Vector<D>> {
+    let mut u = vec![Vector::zero(); s.particles.len()];
+    for (k, &id) in s.particles.id.iter().enumerate() {
+        u[id as usize] = s.particles.vel[k];
+    }
+    u
 }
 
 fn pair_distances<const D: usize>(s: &Simulation<D>) -> Vec<f64> {
@@ -258,4 +268,95 @@ fn checkpoint_arrays_keep_their_names_and_order() {
     let mut rigid = solids(&block_2d(5, 4), [0.0; 2], |_| Vector::zero(), Vector([0.0, -9.81]), Scheme::modern());
     all_one_body(&mut rigid);
     assert_eq!(names(&rigid), format!("{base} rigid.centroid rigid.orientation rigid.velocity rigid.spin rigid.particles"));
+}
+
+/// A solid model that records its hooks, adds a constant acceleration in
+/// the explicit stage, and can fail at one hook.
+struct Probe {
+    calls: Vec<&'static str>,
+    acceleration: Vector<2>,
+    fail_at: Option<&'static str>,
+}
+
+impl Probe {
+    fn new(acceleration: Vector<2>, fail_at: Option<&'static str>) -> Self {
+        Probe { calls: vec![], acceleration, fail_at }
+    }
+    fn call(&mut self, hook: &'static str) -> Result<()> {
+        self.calls.push(hook);
+        match self.fail_at {
+            Some(h) if h == hook => Err(Error::Input { field: "probe".into(), message: hook.into() }),
+            _ => Ok(()),
+        }
+    }
+}
+
+impl SolidModel<2> for Probe {
+    fn name(&self) -> &'static str {
+        "probe"
+    }
+    fn before_explicit(&mut self, _: &mut StepView<'_, 2>) -> Result<()> {
+        self.call("before_explicit")
+    }
+    fn add_acceleration(&mut self, _: &mut StepView<'_, 2>, acc: &mut [Vector<2>]) -> Result<()> {
+        acc.iter_mut().for_each(|a| *a += self.acceleration);
+        self.call("add_acceleration")
+    }
+    fn before_pressure(&mut self, _: &mut StepView<'_, 2>) -> Result<()> {
+        self.call("before_pressure")
+    }
+    fn after_pressure(&mut self, _: &mut StepView<'_, 2>) -> Result<()> {
+        self.call("after_pressure")
+    }
+    fn after_step(&mut self, _: &mut StepView<'_, 2>) -> Result<()> {
+        self.call("after_step")
+    }
+}
+
+/// The lump of `lump_sim` with gravity `g` and, if given, a probe model.
+fn lump_with(g: Vector<2>, probe: Option<Probe>) -> Simulation<2> {
+    let mut s = lump_sim(None);
+    s.params.gravity = g;
+    if let Some(m) = probe {
+        s.set_solids(m);
+    }
+    s
+}
+
+#[test]
+fn a_solid_model_sees_its_hooks_in_the_order_of_the_step_and_its_force_acts() {
+    let g = Vector([0.0, -9.81]);
+    let mut s = lump_with(Vector::zero(), Some(Probe::new(g, None)));
+    s.advance(0.005, None, None, |_| {}).unwrap();
+    let calls = &s.solid_model::<Probe>().unwrap().calls;
+    let one_step = ["before_explicit", "add_acceleration", "before_pressure", "after_pressure", "after_step"];
+    assert_eq!(calls.len() as u64, 5 * s.step_count);
+    assert!(calls.chunks(5).all(|c| c == one_step), "{:?}", &calls[..5]);
+    // Gravity added by the model is gravity: the same bits as the run with g.
+    let mut with_g = lump_with(g, None);
+    with_g.advance(0.005, None, None, |_| {}).unwrap();
+    assert!(same_bits(&s, &with_g));
+    assert!(!same_bits(&s, &lump_run_to(0.005)), "the model's force acts (the test can fail)");
+}
+
+fn lump_run_to(t: f64) -> Simulation<2> {
+    let mut s = lump_with(Vector::zero(), None);
+    s.advance(t, None, None, |_| {}).unwrap();
+    s
+}
+
+#[test]
+fn a_failing_hook_before_the_end_of_the_step_leaves_the_run_where_it_was() {
+    for hook in ["before_explicit", "add_acceleration", "before_pressure", "after_pressure"] {
+        let mut s = lump_with(Vector([0.0, -9.81]), Some(Probe::new(Vector::zero(), Some(hook))));
+        // By id: the step's start may have reordered the storage.
+        let (pos, vel) = (by_id(&s), velocities_by_id(&s));
+        assert!(s.step().unwrap_err().to_string().contains(hook));
+        assert!(by_id(&s) == pos && velocities_by_id(&s) == vel, "{hook}: the particles moved");
+        assert_eq!((s.time, s.step_count), (0.0, 0), "{hook}: the clock moved");
+    }
+    // At the step's end the step stands: the clock and the failure agree.
+    let mut s = lump_with(Vector([0.0, -9.81]), Some(Probe::new(Vector::zero(), Some("after_step"))));
+    assert!(s.step().is_err());
+    assert_eq!(s.step_count, 1);
 }
