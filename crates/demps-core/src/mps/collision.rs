@@ -5,6 +5,7 @@
 //! clustering the explicit step can cause; momentum is conserved pairwise
 //! (each side computes the same impulse from the pre-collision velocities).
 
+use super::stencil::Stencil;
 use crate::neighbour::NeighbourList;
 use crate::particles::Kind;
 use crate::vector::Vector;
@@ -23,7 +24,9 @@ pub fn collision_impulses<const D: usize>(
     restitution: f64,
     out: &mut [Vector<D>],
 ) {
-    let d2max = distance * distance;
+    // Pairs closer than α l0: a stencil of that radius, coincident pairs
+    // left out (no normal).
+    let stencil = Stencil::new(distance);
     out.par_iter_mut().enumerate().for_each(|(i, du)| {
         *du = Vector::zero();
         if !kind[i].moves() || distance == 0.0 {
@@ -33,7 +36,7 @@ pub fn collision_impulses<const D: usize>(
             let j = j as usize;
             let r = pos[j] - pos[i];
             let d2 = r.norm_squared();
-            if d2 >= d2max || d2 == 0.0 {
+            if !stencil.within(d2) {
                 continue;
             }
             let n = r * (1.0 / d2.sqrt());

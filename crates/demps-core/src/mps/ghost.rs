@@ -22,8 +22,7 @@
 //! instead of ρ g (H − l0/2 − z) with p = 0 at the surface particles.
 
 use super::kernel::{for_each_lattice_point, weight};
-use super::ppe::LaplacianWeights;
-use super::surface::weighted_offset;
+use super::stencil::{weighted_offset, LaplacianWeights, Stencil};
 use crate::neighbour::NeighbourList;
 use crate::vector::Vector;
 use rayon::prelude::*;
@@ -116,12 +115,13 @@ impl GhostReference {
 /// Unit outward normal −Σ w r_ij / |Σ w r_ij| of every flagged particle
 /// (its neighbours lie inside), zero elsewhere and where the sum vanishes.
 pub fn outward_normals<const D: usize>(pos: &[Vector<D>], flagged: &[bool], nl: &NeighbourList<D>, re: f64, out: &mut [Vector<D>]) {
+    let stencil = Stencil::new(re);
     out.par_iter_mut().enumerate().for_each(|(i, n)| {
         *n = Vector::zero();
         if !flagged[i] {
             return;
         }
-        let (c, _) = weighted_offset(i, pos, nl, re);
+        let (c, _) = weighted_offset(i, pos, nl, stencil);
         let len = c.norm();
         if len > 0.0 {
             *n = c * (-1.0 / len);

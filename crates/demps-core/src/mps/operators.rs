@@ -1,11 +1,12 @@
 //! The MPS differential operators as particle interaction models.
 //!
 //! Each loops over the shared neighbour list, computes the weight from the
-//! current positions and skips pairs beyond its own radius, so one list
-//! (built with the largest radius plus a skin) serves all of them.
+//! current positions and skips pairs outside its own stencil
+//! (`mps::stencil`), so one list (built with the largest radius plus a
+//! skin) serves all of them.
 
 use super::ghost::GradientGhosts;
-use super::kernel::weight;
+use super::stencil::{for_each_pressure_neighbour, for_each_weighted, Stencil};
 use crate::neighbour::NeighbourList;
 use crate::particles::{Kind, NO_BODY};
 use crate::scheme::Gradient;
@@ -16,52 +17,11 @@ use rayon::prelude::*;
 /// (Koshizuka & Oka 1996; weight of paper eq. 13). Dummies have no neighbour list and get n = 0: their
 /// number density is never used.
 pub fn number_density<const D: usize>(pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64, out: &mut [f64]) {
+    let stencil = Stencil::new(re);
     out.par_iter_mut().enumerate().for_each(|(i, n)| {
         let mut s = 0.0;
-        for_each_weighted(i, pos, nl, re, |_, _, _, w| s += w);
+        for_each_weighted(i, pos, nl, stencil, |_, _, _, w| s += w);
         *n = s;
-    });
-}
-
-/// Call `f(j, r_ij, |r_ij|², w_ij)` for every neighbour j of i with
-/// w_ij > 0: the loop the operators share (walls and dummies included).
-#[inline]
-pub fn for_each_weighted<const D: usize>(i: usize, pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64, mut f: impl FnMut(usize, Vector<D>, f64, f64)) {
-    // The list reaches re + skin: most of its pairs lie beyond re (two
-    // thirds for re = 2.1 l0), and are dropped before the square root. The
-    // bound is a hair above re², so that no pair whose rounded distance is
-    // below re is dropped: the weights are exactly those of `weight`.
-    let cut2 = re * re * (1.0 + 1e-12);
-    let pi = pos[i];
-    for &j in nl.of(i) {
-        let j = j as usize;
-        let r = pos[j] - pi;
-        let d2 = r.norm_squared();
-        if d2 >= cut2 {
-            continue;
-        }
-        let w = weight(d2.sqrt(), re);
-        if w > 0.0 {
-            f(j, r, d2, w);
-        }
-    }
-}
-
-/// [`for_each_weighted`] over the neighbours that carry pressure (fluid
-/// and wall particles), the stencil of viscosity, gradient and PPE.
-#[inline]
-pub fn for_each_pressure_neighbour<const D: usize>(
-    i: usize,
-    pos: &[Vector<D>],
-    kind: &[Kind],
-    nl: &NeighbourList<D>,
-    re: f64,
-    mut f: impl FnMut(usize, Vector<D>, f64, f64),
-) {
-    for_each_weighted(i, pos, nl, re, |j, r, d2, w| {
-        if kind[j].has_pressure() {
-            f(j, r, d2, w)
-        }
     });
 }
 
@@ -86,6 +46,7 @@ pub fn viscous_acceleration<const D: usize>(
     coeff: f64,
     out: &mut [Vector<D>],
 ) {
+    let stencil = Stencil::new(re);
     out.par_iter_mut().enumerate().for_each(|(i, a)| {
         *a = Vector::zero();
         if !kind[i].moves() {
@@ -93,7 +54,7 @@ pub fn viscous_acceleration<const D: usize>(
         }
         let mu_i = density[i] * viscosity[i];
         let own = body.get(i).copied().unwrap_or(NO_BODY);
-        for_each_pressure_neighbour(i, pos, kind, nl, re, |j, _, _, w| {
+        for_each_pressure_neighbour(i, pos, kind, nl, stencil, |j, _, _, w| {
             if own != NO_BODY && body[j] == own {
                 return;
             }
@@ -114,8 +75,8 @@ pub fn harmonic_mean(a: f64, b: f64) -> f64 {
     }
 }
 
-/// p̂_i = min(p_i, min_j p_j) over pressure-carrying neighbours within re
-/// (Koshizuka & Oka 1996), for every particle that carries pressure.
+/// p̂_i = min(p_i, min_j p_j) over the pressure-carrying neighbours in the
+/// stencil of radius re (Koshizuka & Oka 1996), for every particle that carries pressure.
 pub fn minimum_neighbour_pressure<const D: usize>(
     pos: &[Vector<D>],
     kind: &[Kind],
@@ -124,13 +85,13 @@ pub fn minimum_neighbour_pressure<const D: usize>(
     re: f64,
     out: &mut [f64],
 ) {
-    let re2 = re * re;
+    let stencil = Stencil::new(re);
     out.par_iter_mut().enumerate().for_each(|(i, m)| {
         let mut p_min = pressure[i];
         if kind[i].has_pressure() {
             for &j in nl.of(i) {
                 let j = j as usize;
-                if kind[j].has_pressure() && (pos[j] - pos[i]).norm_squared() < re2 {
+                if kind[j].has_pressure() && stencil.within((pos[j] - pos[i]).norm_squared()) {
                     p_min = p_min.min(pressure[j]);
                 }
             }
@@ -163,12 +124,13 @@ pub fn pressure_gradient<const D: usize>(
     ghosts: Option<&GradientGhosts<D>>,
     out: &mut [Vector<D>],
 ) {
+    let stencil = Stencil::new(re);
     out.par_iter_mut().enumerate().for_each(|(i, g)| {
         *g = Vector::zero();
         if !kind[i].moves() {
             return;
         }
-        for_each_pressure_neighbour(i, pos, kind, nl, re, |j, r, d2, w| {
+        for_each_pressure_neighbour(i, pos, kind, nl, stencil, |j, r, d2, w| {
             let dp = match form {
                 Gradient::MinimumPressure => pressure[j] - p_hat[i],
                 Gradient::Cmps => (pressure[i] + pressure[j]) - (p_hat[i] + p_hat[j]),
@@ -193,10 +155,11 @@ pub fn pressure_gradient<const D: usize>(
 pub fn gradient_correction<const D: usize>(pos: &[Vector<D>], kind: &[Kind], nl: &NeighbourList<D>, re: f64, n0: f64, out: &mut [[Vector<D>; D]]) {
     let d = D as f64;
     let det_lattice = d.powi(-(D as i32));
+    let stencil = Stencil::new(re);
     out.par_iter_mut().enumerate().for_each(|(i, c)| {
         let mut m = [[0.0; D]; D];
         if kind[i].moves() {
-            for_each_pressure_neighbour(i, pos, kind, nl, re, |_, r, d2, w| {
+            for_each_pressure_neighbour(i, pos, kind, nl, stencil, |_, r, d2, w| {
                 for a in 0..D {
                     for b in 0..D {
                         m[a][b] += w * r[a] * r[b] / (d2 * n0);
@@ -260,11 +223,11 @@ pub fn apply_correction<const D: usize>(c: &[Vector<D>; D], g: Vector<D>) -> Vec
 }
 
 /// Dn_i/Dt = Σ_j w'(r_ij) (r_ij · u_ij)/r_ij = −Σ_j (re/r_ij³)(r_ij · u_ij),
-/// u_ij = u_j − u_i, over all neighbours (dummies too, as in n_i): the rate
+/// u_ij = u_j − u_i, over the stencil (dummies too, as in n_i): the rate
 /// of change of the number density, whose (1/n0) multiple is −∇·u in the
 /// higher-order source of Khayyer & Gotoh (2009).
 pub fn number_density_rate<const D: usize>(pos: &[Vector<D>], vel: &[Vector<D>], kind: &[Kind], nl: &NeighbourList<D>, re: f64, out: &mut [f64]) {
-    let re2 = re * re;
+    let stencil = Stencil::new(re);
     out.par_iter_mut().enumerate().for_each(|(i, dn)| {
         *dn = 0.0;
         if !kind[i].has_pressure() {
@@ -274,7 +237,7 @@ pub fn number_density_rate<const D: usize>(pos: &[Vector<D>], vel: &[Vector<D>],
             let j = j as usize;
             let r = pos[j] - pos[i];
             let d2 = r.norm_squared();
-            if d2 >= re2 || d2 == 0.0 {
+            if !stencil.within(d2) {
                 continue;
             }
             *dn -= re / (d2 * d2.sqrt()) * r.dot(&(vel[j] - vel[i]));
@@ -286,9 +249,9 @@ pub fn number_density_rate<const D: usize>(pos: &[Vector<D>], vel: &[Vector<D>],
 /// (d/n0) Σ_j r_ij w_ij/|r_ij|²: zero on a full lattice, pointing toward
 /// the crowded side of a disordered neighbourhood (all particles count).
 #[inline]
-pub fn concentration_gradient<const D: usize>(i: usize, pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64, coeff: f64) -> Vector<D> {
+pub fn concentration_gradient<const D: usize>(i: usize, pos: &[Vector<D>], nl: &NeighbourList<D>, stencil: Stencil, coeff: f64) -> Vector<D> {
     let mut g = Vector::zero();
-    for_each_weighted(i, pos, nl, re, |_, r, d2, w| g += r * (w / d2));
+    for_each_weighted(i, pos, nl, stencil, |_, r, d2, w| g += r * (w / d2));
     g * coeff
 }
 

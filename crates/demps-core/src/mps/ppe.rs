@@ -6,7 +6,8 @@
 //!
 //!   Σ_j (c_ij/ρ_ij) (p_i − p_j) + α p_i/Δt² = s_i,
 //!
-//! with c_ij the Laplacian pair weight ([`LaplacianWeights`]),
+//! with c_ij the Laplacian pair weight ([`LaplacianWeights`]), summed over
+//! the stencil of the Laplacian radius (`mps::stencil`),
 //!
 //! which is −(1/ρ)⟨∇²p⟩_i written so that the matrix is symmetric (ρ_ij is
 //! a symmetric pair density) with positive diagonal and non-positive
@@ -27,12 +28,14 @@
 //! [`SurfaceCondition`]: crate::scheme::SurfaceCondition
 
 use super::ghost::SurfaceGhost;
-use super::kernel::weight;
+// The PPE's input names its pair weight; re-exported so that the PPE's
+// callers take it from here as before.
+pub use super::stencil::LaplacianWeights;
 use crate::linalg::CsrMatrix;
 use crate::neighbour::NeighbourList;
 use crate::parallel::{prefix_sum, DisjointSlice};
 use crate::particles::Kind;
-use crate::scheme::{Laplacian, PairDensity};
+use crate::scheme::PairDensity;
 use crate::vector::Vector;
 use rayon::prelude::*;
 
@@ -50,32 +53,6 @@ pub struct PressureSystem {
     /// Solution (pressure of the unknowns), warm-started from the last step.
     pub x: Vec<f64>,
     counts: Vec<usize>,
-}
-
-/// The pair weight of the discrete Laplacian, ⟨∇²φ⟩_i = Σ_j c(r_ij)(φ_j − φ_i).
-#[derive(Clone, Copy, Debug)]
-pub struct LaplacianWeights {
-    pub form: Laplacian,
-    /// Laplacian radius [m].
-    pub re: f64,
-    /// 2d/(λ n0) (standard) or the lattice normalisation of re/r³
-    /// (higher order, `kernel::higher_order_laplacian_coeff`).
-    pub coeff: f64,
-}
-
-impl LaplacianWeights {
-    /// c(r): a w(r) (Koshizuka & Oka 1996) or c re/r³ (HL, Khayyer &
-    /// Gotoh 2010); zero at and beyond re.
-    #[inline]
-    pub fn pair(&self, r: f64) -> f64 {
-        if !(r < self.re && r > 0.0) {
-            return 0.0;
-        }
-        match self.form {
-            Laplacian::Standard => self.coeff * weight(r, self.re),
-            Laplacian::HigherOrder => self.coeff * self.re / (r * r * r),
-        }
-    }
 }
 
 /// Everything the assembly reads, borrowed from the step.
@@ -112,9 +89,12 @@ impl PressureSystem {
         }
         let rows = self.particle_of.len();
         let (row_of, particle_of) = (&self.row_of, &self.particle_of);
-        let re2 = inp.laplacian.re * inp.laplacian.re;
-        let cut2 = re2 * (1.0 + 1e-12);
-        // Pass 1: entries per row (unknown neighbours within re, + diagonal).
+        // Both passes ask the one predicate, `Stencil::within`: a row holds
+        // the diagonal and every unknown neighbour in the stencil, and pass 2
+        // writes exactly those (an unknown carries pressure, so interacts).
+        // A coincident pair is in neither (see `Stencil`).
+        let stencil = inp.laplacian.stencil();
+        // Pass 1: entries per row.
         self.counts.resize(rows, 0);
         self.counts.par_iter_mut().enumerate().for_each(|(r, c)| {
             let i = particle_of[r] as usize;
@@ -122,7 +102,7 @@ impl PressureSystem {
                 .nl
                 .of(i)
                 .iter()
-                .filter(|&&j| row_of[j as usize] != NONE && (inp.pos[j as usize] - inp.pos[i]).norm_squared() < re2)
+                .filter(|&&j| row_of[j as usize] != NONE && stencil.within((inp.pos[j as usize] - inp.pos[i]).norm_squared()))
                 .count();
         });
         let m = &mut self.matrix;
@@ -149,13 +129,13 @@ impl PressureSystem {
             for &j in inp.nl.of(i) {
                 let j = j as usize;
                 let d2 = (inp.pos[j] - inp.pos[i]).norm_squared();
-                // Beyond re (a hair above, as in `for_each_weighted`): no root.
-                if d2 >= cut2 || !inp.kind[j].interacts() {
+                if !stencil.within(d2) || !inp.kind[j].interacts() {
                     continue;
                 }
+                // In the stencil c > 0 (see `stencil::for_each_weighted`).
                 let w = inp.laplacian.pair(d2.sqrt());
                 have += w;
-                if w == 0.0 || !inp.kind[j].has_pressure() {
+                if !inp.kind[j].has_pressure() {
                     continue;
                 }
                 let a = w / inp.pair_density.of(inp.density[i], inp.density[j]);
@@ -172,7 +152,9 @@ impl PressureSystem {
             }
             if diag_slot == usize::MAX {
                 diag_slot = k;
+                k += 1;
             }
+            debug_assert_eq!(k, c.len(), "row {r}: pass 1 counted {} entries, pass 2 wrote {k}", c.len());
             if let (Some(g), true) = (inp.ghost, inp.free_surface[i]) {
                 diag += g.diagonal(have) / inp.density[i];
             }
@@ -204,6 +186,50 @@ mod tests {
     use crate::mps::kernel::{for_each_lattice_offset, higher_order_laplacian_coeff, LatticeReference};
     use crate::mps::operators::number_density;
     use crate::mps::surface::flag_by_number_density;
+    use crate::scheme::Laplacian;
+
+    #[test]
+    fn a_coincident_pair_is_neither_counted_nor_written() {
+        // A 9 x 9 block with a second particle on top of the centre one:
+        // every row holds exactly the entries it was sized for, each
+        // written, sorted and finite (the sizing pass once counted the
+        // coincident pair, which the filling pass never wrote).
+        let (l0, re) = (0.01, 0.031);
+        let mut pos: Vec<Vector<2>> = (0..81).map(|k| Vector([(k % 9) as f64 * l0, (k / 9) as f64 * l0])).collect();
+        pos.push(pos[40]);
+        let n = pos.len();
+        let kind = vec![Kind::Fluid; n];
+        let mut nl = NeighbourList::default();
+        nl.build(&pos, Vector([-0.1, -0.1]), Vector([0.2, 0.2]), re);
+        let r = LatticeReference::compute::<2>(l0, re);
+        let inp = PpeInput {
+            pos: &pos,
+            kind: &kind,
+            density: &vec![1000.0; n],
+            free_surface: &vec![false; n],
+            nl: &nl,
+            laplacian: LaplacianWeights { form: Laplacian::Standard, re, coeff: r.laplacian_coeff::<2>() },
+            pair_density: PairDensity::Arithmetic,
+            compressibility_diag: 0.0,
+            ghost: None,
+        };
+        let mut sys = PressureSystem::default();
+        sys.assemble(&inp, &vec![0.0; n], |_| 1.0);
+        let m = &sys.matrix;
+        assert_eq!(m.n, n);
+        for i in 0..n {
+            let row = m.row_ptr[i]..m.row_ptr[i + 1];
+            let others = (0..n).filter(|&j| j != i && (0.0..re).contains(&(pos[j] - pos[i]).norm()) && pos[j] != pos[i]).count();
+            assert_eq!(row.len(), 1 + others, "row {i}");
+            assert!(m.col[row.clone()].windows(2).all(|c| c[0] < c[1]), "row {i}: columns {:?}", &m.col[row.clone()]);
+            for k in row {
+                let v = m.val[k];
+                assert!(v.is_finite(), "A[{i}][{}] = {v}", m.col[k]);
+                assert!(if m.col[k] as usize == i { v > 0.0 } else { v < 0.0 }, "A[{i}][{}] = {v} never written", m.col[k]);
+            }
+        }
+        assert!(sys.rhs.iter().all(|b| b.is_finite()));
+    }
 
     #[test]
     fn ghost_rows_are_symmetric_and_zero_for_a_linear_field_under_the_surface() {

@@ -7,8 +7,8 @@
 //! of the fluid. Solid-phase particles are never shifted: shifting across
 //! a phase interface would mix the phases, and a solid keeps its own shape.
 
-use super::kernel::weight;
 use super::operators::concentration_gradient;
+use super::stencil::Stencil;
 use crate::neighbour::NeighbourList;
 use crate::particles::Kind;
 use crate::vector::Vector;
@@ -30,17 +30,18 @@ pub fn shift_displacements<const D: usize>(
     l0: f64,
     out: &mut [Vector<D>],
 ) {
+    let stencil = Stencil::new(re);
     out.par_iter_mut().enumerate().for_each(|(i, dr)| {
         *dr = Vector::zero();
         if kind[i] != Kind::Fluid || a == 0.0 {
             return;
         }
-        let g = concentration_gradient(i, pos, nl, re, grad_coeff);
+        let g = concentration_gradient(i, pos, nl, stencil, grad_coeff);
         let mut d = g * (-a * l0 * l0);
         let near_surface = free_surface[i]
             || nl.of(i).iter().any(|&j| {
                 let j = j as usize;
-                free_surface[j] && weight((pos[j] - pos[i]).norm(), re) > 0.0
+                free_surface[j] && stencil.within((pos[j] - pos[i]).norm_squared())
             });
         let gn = g.norm();
         if near_surface && gn > 0.0 {

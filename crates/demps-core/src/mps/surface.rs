@@ -1,6 +1,6 @@
 //! Free-surface detection: which particles get the Dirichlet condition p = 0.
 
-use super::operators::for_each_weighted;
+use super::stencil::{weighted_offset, Stencil};
 use crate::neighbour::NeighbourList;
 use crate::particles::Kind;
 use crate::vector::Vector;
@@ -31,26 +31,15 @@ pub fn flag_by_asymmetry<const D: usize>(
     out: &mut [bool],
 ) {
     let limit = beta * n0;
+    let stencil = Stencil::new(re);
     out.par_iter_mut().enumerate().for_each(|(i, s)| {
         *s = false;
         if !kind[i].has_pressure() || n[i] >= limit {
             return;
         }
-        let (c, sw) = weighted_offset(i, pos, nl, re);
+        let (c, sw) = weighted_offset(i, pos, nl, stencil);
         *s = sw == 0.0 || (c * (1.0 / sw)).norm() > offset;
     });
-}
-
-/// (Σ_j w_ij r_ij, Σ_j w_ij) over every neighbour of i within `re`: the
-/// first points into the fluid at a free surface (the asymmetry test's
-/// centroid, the ghosts' normal).
-pub fn weighted_offset<const D: usize>(i: usize, pos: &[Vector<D>], nl: &NeighbourList<D>, re: f64) -> (Vector<D>, f64) {
-    let (mut c, mut sw) = (Vector::<D>::zero(), 0.0);
-    for_each_weighted(i, pos, nl, re, |_, r, _, w| {
-        c += r * w;
-        sw += w;
-    });
-    (c, sw)
 }
 
 #[cfg(test)]
