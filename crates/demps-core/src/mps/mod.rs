@@ -1,7 +1,7 @@
 //! The MPS method (Koshizuka & Oka 1996; Gotoh et al. 2003 eqs 9–13), one
 //! module per piece so that a reader finds each equation by name.
 //!
-//! The modules import in layers, never in a circle:
+//! The modules import in layers, never in a circle (tests/test_import_graph.py):
 //! [`kernel`] (w, lattice sums) lies under [`stencil`] (which neighbours
 //! enter a sum, the shared loops), which lies under the rest; of those,
 //! [`operators`] and [`ppe`] use [`ghost`], and [`shifting`] uses
