@@ -51,7 +51,8 @@ impl Stencil {
     /// stencil: 0 < √d2 < re.
     #[inline]
     pub fn within(&self, d2: f64) -> bool {
-        d2 > 0.0 && d2 < self.cut2
+        // The bound first: it alone rejects most of a list built to re + skin.
+        d2 < self.cut2 && d2 > 0.0
     }
 }
 
