@@ -16,6 +16,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from import_graph import find_cycle
+
 PKG = Path(__file__).resolve().parents[1] / "python" / "demps"
 
 #: Bottom up. A module may import from its own layer (without a circle) and
@@ -95,33 +97,6 @@ def imports(name: str) -> list[tuple[str, int, bool]]:
 GRAPH = {name: imports(name) for name in MODULES}
 
 
-def find_cycle(graph: dict[str, list[str]]) -> list[str] | None:
-    """One import circle as [a, b, ..., a], or None."""
-    state: dict[str, int] = {}  # 1: on the current path, 2: done
-    path: list[str] = []
-
-    def visit(n: str) -> list[str] | None:
-        state[n] = 1
-        path.append(n)
-        for m in graph[n]:
-            if state.get(m) == 1:
-                return path[path.index(m):] + [m]
-            if m not in state:
-                found = visit(m)
-                if found:
-                    return found
-        path.pop()
-        state[n] = 2
-        return None
-
-    for n in sorted(graph):
-        if n not in state:
-            found = visit(n)
-            if found:
-                return found
-    return None
-
-
 def test_the_checker_sees_every_form_of_import():
     src = ("from . import params as P\nfrom .case import Case\nimport demps.output\n"
            "from demps.geometry import KIND_FLUID\nfrom . import __version__\n"
@@ -135,8 +110,6 @@ def test_the_checker_sees_every_form_of_import():
     assert parse_imports("from ..case import Case\nfrom . import hydrostatic\n",
                          "demps.validation.dam_break") == [
         ("demps.case", 1, False), ("demps.validation.hydrostatic", 2, False)]
-    assert find_cycle({"a": ["b"], "b": ["c"], "c": ["a"], "d": []}) == ["a", "b", "c", "a"]
-    assert find_cycle({"a": ["b"], "b": [], "c": ["a", "b"]}) is None
 
 
 def test_no_import_circle():
