@@ -186,6 +186,11 @@ impl Scheme {
         }
     }
 
+    /// The presets, as `scheme.name` spells them.
+    pub const NAMES: &'static [&'static str] = &["paper", "modern"];
+    /// The preset of a case or params dict that names none.
+    pub const DEFAULT: &'static str = "modern";
+
     pub fn by_name(name: &str) -> Option<Self> {
         match name {
             "paper" => Some(Self::paper()),
@@ -235,7 +240,8 @@ impl Scheme {
     }
 }
 
-/// `parse`/`name`/`NAMES` of a piece, as case files spell it.
+/// `parse`/`name`/`NAMES` of a piece, as case files spell it, and its
+/// conversion from and to a parameter value (`crate::params::ParamValue`).
 macro_rules! named {
     ($ty:ident { $($var:ident => $s:literal),* $(,)? }) => {
         impl $ty {
@@ -252,8 +258,19 @@ macro_rules! named {
                 }
             }
         }
+        impl $crate::params::ParamValue for $ty {
+            const TYPE: $crate::params::Type = $crate::params::Type::Str(Self::NAMES);
+            fn to_value(&self) -> $crate::params::Value {
+                $crate::params::Value::Str(self.name().to_string())
+            }
+            fn from_value(v: &$crate::params::Value) -> std::result::Result<Self, String> {
+                let s = <String as $crate::params::ParamValue>::from_value(v)?;
+                Self::parse(&s).ok_or_else(|| format!("unknown {s:?}; one of {:?}", Self::NAMES))
+            }
+        }
     };
 }
+pub(crate) use named;
 
 named!(SourceTerm { NumberDensity => "number_density", Mixed => "mixed" });
 named!(Gradient { MinimumPressure => "minimum_pressure", Cmps => "cmps" });
