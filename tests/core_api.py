@@ -1,13 +1,15 @@
-"""The params keys of `demps._core.Simulation`, as the Python front sends
-them; `tests/test_case_validation.py` checks them against the core itself."""
+"""The params keys of `demps._core.Simulation`, from the core's own table
+(`demps.core_keys`, generated from it); `tests/test_scheme_presets.py`
+checks that table against the compiled core."""
 
-CORE_PARAM_KEYS = frozenset({
-    "l0", "re_number_density", "re_laplacian", "surface_beta", "gravity", "dt",
-    "adaptive_dt", "courant_max", "dt_min", "dt_max", "collision_distance",
-    "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations",
-    "amg_rebuild_interval",
-    "compressibility", "source_relaxation", "clamp_negative_pressure", "neighbour_skin",
-    "domain_min", "domain_max", "escape_height", "surface_asymmetry", "shifting",
-    "gradient_correction", "source", "gradient", "laplacian", "surface", "surface_condition", "pair_density",
-    "reorder_interval",
-})
+import sys
+from pathlib import Path
+
+try:
+    import demps  # noqa: F401
+except ImportError:  # not installed: use the source tree
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+
+from demps import core_keys  # noqa: E402
+
+CORE_PARAM_KEYS = frozenset(k["key"] for k in core_keys.KEYS)

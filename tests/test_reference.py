@@ -43,7 +43,9 @@ def test_generated_file_is_up_to_date(name):
 
 
 def test_regenerate_command_writes_and_checks(tmp_path):
-    env_run = [sys.executable, "-m", "demps.reference", "--docs", str(tmp_path)]
+    # --source elsewhere: the test never writes the package's core_keys.py
+    env_run = [sys.executable, "-m", "demps.reference", "--docs", str(tmp_path),
+               "--source", str(tmp_path / "no-source")]
     assert subprocess.run(env_run + ["--check"], capture_output=True).returncode == 1
     r = subprocess.run(env_run, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from . import core_keys
 from . import params as P
 
 if sys.version_info >= (3, 11):
@@ -354,45 +355,27 @@ class Case:
         return out
 
     def sim_params(self) -> dict:
-        """The `params` dict of `demps._core.Simulation`."""
-        s, t = self.scheme, self.time
+        """The `params` dict of `demps._core.Simulation`: every key of the
+        core's table (`demps.core_keys`), from the case key it names or, for
+        the few without one, computed here."""
         lo, hi = self.domain
-        return {
-            "l0": self.l0,
-            "re_number_density": s["re_number_density"],
-            "re_laplacian": s["re_laplacian"],
-            "surface_beta": s["surface_beta"],
-            "gravity": list(self.gravity),
-            "dt": t.dt,
-            "adaptive_dt": t.adaptive,
-            "courant_max": t.courant_max,
-            "dt_min": t.dt_min,
-            "dt_max": t.dt_max,
-            "collision_distance": s["collision_distance"],
-            "collision_restitution": s["collision_restitution"],
-            "preconditioner": s["preconditioner"],
-            "ppe_tolerance": s["ppe_tolerance"],
-            "ppe_max_iterations": s["ppe_max_iterations"],
-            "amg_rebuild_interval": s["amg_rebuild_interval"],
-            "compressibility": s["compressibility"],
-            "source_relaxation": s["source_relaxation"],
-            "clamp_negative_pressure": s["clamp_negative_pressure"],
-            "neighbour_skin": s["neighbour_skin"],
-            "surface_asymmetry": s["surface_asymmetry"],
-            "shifting": s["shifting"],
-            "gradient_correction": s["gradient_correction"],
-            "source": s["source"],
-            "gradient": s["gradient"],
-            "laplacian": s["laplacian"],
-            "surface": s["surface"],
-            "surface_condition": s["surface_condition"],
-            "pair_density": s["pair_density"],
-            "reorder_interval": s["reorder_interval"],
+        computed = {
             "domain_min": lo,
             "domain_max": hi,
             # Spray leaving an open tank above its walls is removed, not fatal.
             "escape_height": self.tank.max[-1] if self.tank.open_top else math.inf,
         }
+        return {k["key"]: computed[k["key"]] if k["case_key"] is None
+                else self._core_value(k["case_key"]) for k in core_keys.KEYS}
+
+    def _core_value(self, case_key: str) -> Any:
+        """The resolved value of a case key the core reads."""
+        section, _, name = case_key.partition(".")
+        if section == "scheme":
+            return self.scheme[name]
+        if section == "time":
+            return getattr(self.time, name)
+        return {"particles.l0": self.l0, "physics.gravity": list(self.gravity)}[case_key]
 
 
 def load_case(path: str | Path) -> Case:

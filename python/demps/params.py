@@ -3,8 +3,16 @@
 The case loader (`demps.case`), the documentation, a JSON schema and
 `demps show-defaults` are all generated from the `PARAMS` table below, so a
 parameter's type, unit, default, allowed range and meaning live in exactly one
-place. Add a parameter here first; `case.py` only resolves the few defaults
-that depend on other values (marked `Derived`).
+place. `case.py` only resolves the few defaults that depend on other values
+(marked `Derived`).
+
+A key that reaches the core (every [scheme] key, particles.l0,
+physics.gravity, most [time] keys) is declared by the core instead:
+`Params::KEYS` in crates/demps-core/src/params.rs gives its type, choices
+and default, and the presets `Scheme::paper`/`Scheme::modern` the values of
+the [scheme] keys. They arrive here through the generated `core_keys` module
+(`python -m demps.reference`); `_core_param` below adds what only the front
+knows (unit, range, doc, equation) and takes the rest from there.
 
 Sections are named like their TOML headers. Two are not plain tables:
 
@@ -17,6 +25,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from . import core_keys
+
 __all__ = [
     "REQUIRED",
     "Derived",
@@ -24,6 +34,7 @@ __all__ = [
     "Param",
     "Section",
     "SCHEMES",
+    "CORE_KEYS",
     "SECTIONS",
     "PARAMS",
     "OUTPUT_FIELDS",
@@ -137,60 +148,43 @@ class Section:
     doc: str
 
 
-# --- scheme presets ----------------------------------------------------------
-# A scheme name supplies the defaults of the [scheme] keys; keys given
-# explicitly in [scheme] override the preset.
-# The method of Gotoh et al. 2003 / Koshizuka & Oka 1996.
-_PAPER: dict[str, Any] = {
-    "re_number_density": 2.1,
-    "re_laplacian": 4.0,
-    "surface_beta": 0.97,
-    "collision_distance": 0.5,
-    "collision_restitution": 0.2,
-    "preconditioner": "auto",
-    "ppe_tolerance": 1e-8,
-    "ppe_max_iterations": 1000,
-    # An AMG hierarchy serves this many steps (docs/performance.md).
-    "amg_rebuild_interval": 20,
-    # The paper leaves these open; the values are those of the
-    # reference MPS code of Koshizuka's group (docs/physics.md).
-    "compressibility": 0.45e-9,
-    "source_relaxation": 0.2,
-    "clamp_negative_pressure": True,
-    "neighbour_skin": 0.5,
-    "surface_asymmetry": 0.2,
-    "shifting": 0.0,
-    "gradient_correction": False,
-    "source": "number_density",
-    "gradient": "minimum_pressure",
-    "laplacian": "standard",
-    "surface": "number_density",
-    "surface_condition": "particle",
-    "pair_density": "arithmetic",
-    # Measured slower on the shipped cases (docs/performance.md): off.
-    "reorder_interval": 0,
-}
+# --- the core's keys ----------------------------------------------------------
+#: The core's keys (core_keys.KEYS) by case-file key, e.g. "scheme.re_laplacian".
+CORE_KEYS: dict[str, dict[str, Any]] = {k["case_key"]: k for k in core_keys.KEYS
+                                         if k["case_key"] is not None}
 
+# A scheme name supplies the defaults of the [scheme] keys; keys given
+# explicitly in [scheme] override the preset. The core's presets give the
+# "preset" keys, its table the others (the solver settings); in table order.
 SCHEMES: dict[str, dict[str, Any]] = {
-    "paper": _PAPER,
-    # Remedies of the last 15 years, each its own key (docs/physics.md).
-    "modern": {
-        **_PAPER,
-        "re_laplacian": 3.1,
-        "compressibility": 0.0,
-        "source_relaxation": 0.05,
-        "shifting": 0.01,
-        "gradient_correction": True,
-        "source": "mixed",
-        "surface": "asymmetry",
-        "surface_condition": "ghost",
-    },
+    name: {k["case_key"].partition(".")[2]:
+           preset[k["key"]] if k["default_from"] == "preset" else k["default"]
+           for k in core_keys.KEYS
+           if k["case_key"] is not None and k["case_key"].startswith("scheme.")
+           and k["case_key"] != "scheme.name"}
+    for name, preset in core_keys.PRESETS.items()
 }
 
 
 def _from_scheme(name: str) -> Derived:
     presets = ", ".join(f"{s}: {v[name]!r}" for s, v in SCHEMES.items())
     return Derived(f"from the [scheme] preset ({presets})")
+
+
+def _core_param(section: str, name: str, unit: str | None, derived: Derived | None = None,
+                **front: Any) -> Param:
+    """A case key that reaches the core: type, choices and default come from
+    the core's table (a [scheme] key's default from the preset); `derived`
+    is how the front computes a value the core requires, `front` the rest
+    (range, doc, equation)."""
+    k = CORE_KEYS[f"{section}.{name}"]
+    if section == "scheme" and name != "name":
+        default: Any = _from_scheme(name)
+    elif k["default_from"] == "required":
+        default = REQUIRED if derived is None else derived
+    else:
+        default = k["default"]
+    return Param(section, name, k["type"], unit, default, choices=k["choices"], **front)
 
 
 SECTIONS: dict[str, Section] = {
@@ -263,128 +257,107 @@ PARAMS: list[Param] = [
               "is a rigid body, Koshizuka et al. 1998). dem: dry DEM grains, no fluid (every "
               "block holds grains; the tank's wall particles are fixed disks)."),
     # [scheme]
-    Param("scheme", "name", "str", None, "modern", choices=tuple(SCHEMES),
+    _core_param("scheme", "name", None,
           doc="Preset that supplies the defaults of the other [scheme] keys."),
-    Param("scheme", "re_number_density", "float", "l0", _from_scheme("re_number_density"),
-          range=Range(lo=1.0, lo_open=True),
+    _core_param("scheme", "re_number_density", "l0", range=Range(lo=1.0, lo_open=True),
           doc="Influence radius of the number density and the gradient, in units of l0.",
           equation="w(r) = re/r - 1 (DESIGN §3.1)"),
-    Param("scheme", "re_laplacian", "float", "l0", _from_scheme("re_laplacian"),
-          range=Range(lo=1.0, lo_open=True),
+    _core_param("scheme", "re_laplacian", "l0", range=Range(lo=1.0, lo_open=True),
           doc="Influence radius of the Laplacian (viscosity, PPE), in units of l0.",
           equation="<lap phi>_i = 2d/(lambda n0) sum (phi_j - phi_i) w_ij"),
-    Param("scheme", "surface_beta", "float", None, _from_scheme("surface_beta"),
+    _core_param("scheme", "surface_beta", None,
           range=Range(lo=0.0, hi=1.0, lo_open=True, hi_open=True),
           doc="A particle with n* < beta n0 is on the free surface (p = 0).",
           equation="n*_i < beta n0"),
-    Param("scheme", "collision_distance", "float", "l0", _from_scheme("collision_distance"),
-          range=Range(lo=0.0, hi=1.0, lo_open=True),
+    _core_param("scheme", "collision_distance", "l0", range=Range(lo=0.0, hi=1.0, lo_open=True),
           doc="Particles closer than this (units of l0) get a collision correction."),
-    Param("scheme", "collision_restitution", "float", None,
-          _from_scheme("collision_restitution"), range=UNIT_INTERVAL,
+    _core_param("scheme", "collision_restitution", None, range=UNIT_INTERVAL,
           doc="Restitution coefficient of the particle collision correction."),
-    Param("scheme", "preconditioner", "str", None, _from_scheme("preconditioner"),
-          choices=("auto", "ic0", "jacobi", "amg"),
+    _core_param("scheme", "preconditioner", None,
           doc="Preconditioner of the conjugate-gradient pressure solve: ic0 (incomplete "
               "Cholesky), jacobi (diagonal), amg (smoothed-aggregation multigrid, one "
               "V-cycle: the fewest iterations on large cases), or auto: amg from 4 000 "
               "pressure unknowns in 2D and 10 000 in 3D, ic0 below (docs/performance.md)."),
-    Param("scheme", "ppe_tolerance", "float", None, _from_scheme("ppe_tolerance"),
+    _core_param("scheme", "ppe_tolerance", None,
           range=Range(lo=0.0, hi=1.0, lo_open=True, hi_open=True),
           doc="Relative residual at which the pressure Poisson solve stops."),
-    Param("scheme", "ppe_max_iterations", "int", None, _from_scheme("ppe_max_iterations"),
-          range=Range(lo=1),
+    _core_param("scheme", "ppe_max_iterations", None, range=Range(lo=1),
           doc="Iteration cap of the pressure Poisson solve."),
-    Param("scheme", "amg_rebuild_interval", "int", "steps", _from_scheme("amg_rebuild_interval"),
-          range=Range(lo=1),
+    _core_param("scheme", "amg_rebuild_interval", "steps", range=Range(lo=1),
           doc="Steps an AMG hierarchy serves before it is rebuilt; sooner when a solve needs "
               "1.5 x + 2 the iterations of the hierarchy's first. Between rebuilds only the "
               "finest level takes the new matrix (1: rebuild every step; docs/performance.md)."),
-    Param("scheme", "compressibility", "float", "1/Pa", _from_scheme("compressibility"),
-          range=NON_NEGATIVE,
+    _core_param("scheme", "compressibility", "1/Pa", range=NON_NEGATIVE,
           doc="Artificial compressibility alpha added to the PPE diagonal (0: incompressible).",
           equation="sum_j (a/rho_ij) w_ij (p_i - p_j) + alpha p_i/dt^2 = source"),
-    Param("scheme", "source_relaxation", "float", None, _from_scheme("source_relaxation"),
-          range=Range(lo=0.0, hi=1.0, lo_open=True),
+    _core_param("scheme", "source_relaxation", None, range=Range(lo=0.0, hi=1.0, lo_open=True),
           doc="Relaxation gamma of the PPE source term; 1 is the plain method.",
           equation="source = gamma (n* - n0)/(n0 dt^2)"),
-    Param("scheme", "clamp_negative_pressure", "bool", None,
-          _from_scheme("clamp_negative_pressure"),
+    _core_param("scheme", "clamp_negative_pressure", None,
           doc="Set negative pressures from the PPE to zero before the gradient."),
-    Param("scheme", "source", "str", None, _from_scheme("source"),
-          choices=("number_density", "mixed"),
+    _core_param("scheme", "source", None,
           doc="PPE source: number-density deviation (Koshizuka & Oka 1996) or the mixed "
               "HS divergence + density-error term (Khayyer & Gotoh 2009; Tanaka & Masunaga 2010).",
           equation="mixed: (1/(n0 dt)) Dn*/Dt + gamma (n* - n0)/(n0 dt^2)"),
-    Param("scheme", "gradient", "str", None, _from_scheme("gradient"),
-          choices=("minimum_pressure", "cmps"),
+    _core_param("scheme", "gradient", None,
           doc="Pressure gradient: minimum-pressure form (Koshizuka & Oka 1996) or the "
               "momentum-conserving CMPS form (Khayyer & Gotoh 2008).",
           equation="cmps: (d/n0) sum ((p_i + p_j) - (p^_i + p^_j)) r_ij w_ij / r_ij^2"),
-    Param("scheme", "gradient_correction", "bool", None, _from_scheme("gradient_correction"),
+    _core_param("scheme", "gradient_correction", None,
           doc="Multiply the pressure gradient by the correction matrix C_i, exact for linear "
               "fields on disordered particles (Khayyer & Gotoh 2011).",
           equation="C_i = [(1/n0) sum w_ij r_ij r_ij^T / r_ij^2]^-1"),
-    Param("scheme", "laplacian", "str", None, _from_scheme("laplacian"),
-          choices=("standard", "higher_order"),
+    _core_param("scheme", "laplacian", None,
           doc="PPE Laplacian: standard (Koshizuka & Oka 1996) or higher order HL "
               "(Khayyer & Gotoh 2010; 2D only).",
           equation="HL: (1/n0) sum (p_j - p_i) re / r_ij^3"),
-    Param("scheme", "surface", "str", None, _from_scheme("surface"),
-          choices=("number_density", "asymmetry"),
+    _core_param("scheme", "surface", None,
           doc="Free-surface test: n* < beta n0, or that and an asymmetric neighbourhood "
               "(Khayyer, Gotoh & Shao 2009)."),
-    Param("scheme", "surface_condition", "str", None, _from_scheme("surface_condition"),
-          choices=("particle", "ghost"),
+    _core_param("scheme", "surface_condition", None,
           doc="Where p = 0 holds: at the surface particles (Koshizuka & Oka 1996), or half a "
               "spacing beyond them, through ghost neighbours that extrapolate the pressure "
               "linearly (ghost fluid method, Gibou et al. 2002).",
           equation="ghost: sum_j (c_ij/rho_ij)(p_s - p_j) + kappa (C0 - sum_j c_sj) p_s/rho_s = 0"),
-    Param("scheme", "surface_asymmetry", "float", "l0", _from_scheme("surface_asymmetry"),
-          range=Range(lo=0.0, hi=1.0),
+    _core_param("scheme", "surface_asymmetry", "l0", range=Range(lo=0.0, hi=1.0),
           doc="Centroid offset of the neighbours beyond which a thinned particle is on the surface."),
-    Param("scheme", "shifting", "float", None, _from_scheme("shifting"),
-          range=Range(lo=0.0, hi=1.0),
+    _core_param("scheme", "shifting", None, range=Range(lo=0.0, hi=1.0),
           doc="Particle shifting coefficient A (0: off); each step moves fluid particles by "
               "-A l0^2 grad(n/n0), tangentially only next to the free surface (Lind et al. 2012).",
           equation="dr_i = -A l0^2 (d/n0) sum r_ij w_ij / r_ij^2"),
-    Param("scheme", "pair_density", "str", None, _from_scheme("pair_density"),
-          choices=("arithmetic", "harmonic"),
+    _core_param("scheme", "pair_density", None,
           doc="Symmetric pair density rho_ij of the PPE between two phases: (rho_i + rho_j)/2 "
               "or 2 rho_i rho_j/(rho_i + rho_j).",
           equation="sum_j (c_ij / rho_ij)(p_i - p_j) = source_i"),
-    Param("scheme", "reorder_interval", "int", None, _from_scheme("reorder_interval"),
-          range=Range(lo=0),
+    _core_param("scheme", "reorder_interval", None, range=Range(lo=0),
           doc="Steps between two reorderings of the particle storage along a space-filling "
               "(Morton) curve, so that neighbours are near in memory; 0: never. Results "
               "change only by round-off. Off by default: the lattice order a case starts in "
               "measured faster (docs/performance.md)."),
-    Param("scheme", "neighbour_skin", "float", "l0", _from_scheme("neighbour_skin"),
-          range=NON_NEGATIVE,
+    _core_param("scheme", "neighbour_skin", "l0", range=NON_NEGATIVE,
           doc="Extra radius of the neighbour list, so one list built at r^n also serves r*."),
     # [particles]
-    Param("particles", "l0", "float", "m", REQUIRED, range=POSITIVE,
+    _core_param("particles", "l0", "m", range=POSITIVE,
           doc="Initial particle spacing (lattice constant). Mass m = rho l0^dim."),
     # [physics]
-    Param("physics", "gravity", "vector", "m/s^2",
-          Derived("[0, -9.81] in 2D, [0, 0, -9.81] in 3D (along the last axis)"),
+    _core_param("physics", "gravity", "m/s^2",
+                derived=Derived("[0, -9.81] in 2D, [0, 0, -9.81] in 3D (along the last axis)"),
           doc="Gravitational acceleration. The last axis is vertical."),
     # [time]
     Param("time", "end", "float", "s", REQUIRED, range=POSITIVE,
           doc="Simulated time at which the run stops."),
-    Param("time", "dt", "float", "s", REQUIRED, range=POSITIVE,
+    _core_param("time", "dt", "s", range=POSITIVE,
           doc="Time step (the initial one if adaptive). Checked against the Courant "
               "limit dt <= courant_max l0 / sqrt(2 |g| H), H the fluid height, when "
               "adaptive = false.",
           equation="C = dt u_max / l0"),
-    Param("time", "adaptive", "bool", None, False,
+    _core_param("time", "adaptive", None,
           doc="Let the core choose dt from the Courant number, within [dt_min, dt_max]."),
-    Param("time", "courant_max", "float", None, 0.2,
-          range=Range(lo=0.0, hi=1.0, lo_open=True),
+    _core_param("time", "courant_max", None, range=Range(lo=0.0, hi=1.0, lo_open=True),
           doc="Largest allowed Courant number dt u / l0."),
-    Param("time", "dt_min", "float", "s", Derived("dt / 1000"), range=POSITIVE,
+    _core_param("time", "dt_min", "s", derived=Derived("dt / 1000"), range=POSITIVE,
           doc="Smallest time step when adaptive."),
-    Param("time", "dt_max", "float", "s", Derived("dt"), range=POSITIVE,
+    _core_param("time", "dt_max", "s", derived=Derived("dt"), range=POSITIVE,
           doc="Largest time step when adaptive."),
     # [output]
     Param("output", "interval", "float", "s", Derived("time.end / 50"), range=POSITIVE,
@@ -515,6 +488,14 @@ def _check_table() -> None:
         assert p.type in ("float", "int", "bool", "str", "vector", "list[str]"), p
     for name, preset in SCHEMES.items():
         assert set(preset) == {p.name for p in params_in("scheme")} - {"name"}, name
+    # Every key the core reads from a case is declared, with the core's type
+    # and choices (`_core_param`), so that the two cannot disagree.
+    for case_key, k in CORE_KEYS.items():
+        p = _BY_KEY.get(tuple(case_key.split(".", 1)))
+        assert p is not None, f"the core's key {case_key} is not declared in PARAMS"
+        assert (p.type, p.choices) == (k["type"], k["choices"]), case_key
+        if k["default_from"] == "fixed" and not isinstance(p.default, Derived):
+            assert p.default == k["default"], case_key
 
 
 _check_table()

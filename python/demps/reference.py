@@ -1,8 +1,11 @@
 """The case-file reference, its JSON schema and a commented default case,
-all generated from the one declaration of the parameters in `demps.params`.
+all generated from the one declaration of the parameters in `demps.params`;
+and `demps/core_keys.py`, the core's key table that `demps.params` builds on,
+generated from the compiled core.
 
-    python -m demps.reference            # rewrite docs/case-reference.md and docs/case.schema.json
-    python -m demps.reference --check    # exit 1 if either file is out of date
+    python -m demps.reference            # rewrite docs/case-reference.md, docs/case.schema.json
+                                         # and (core built) python/demps/core_keys.py
+    python -m demps.reference --check    # exit 1 if one is out of date
 
 `demps show-defaults [--scheme S] [--dim D]` prints `defaults_toml(S, D)`:
 every section and key with its meaning, unit, range and equation as
@@ -24,14 +27,17 @@ from typing import Any
 from . import params as P
 from .case import fmt_value
 
-__all__ = ["REGENERATE", "REFERENCE_FILE", "SCHEMA_FILE", "EXAMPLES", "reference_markdown",
-           "case_schema", "schema_text", "defaults_toml", "generated_files", "main"]
+__all__ = ["REGENERATE", "REFERENCE_FILE", "SCHEMA_FILE", "CORE_KEYS_FILE", "EXAMPLES",
+           "reference_markdown", "case_schema", "schema_text", "defaults_toml",
+           "core_keys_text", "generated_files", "main"]
 
 #: the command that rewrites the generated files (named in their headers and
 #: in the message of the test that finds them stale)
 REGENERATE = "python -m demps.reference"
 REFERENCE_FILE = "case-reference.md"
 SCHEMA_FILE = "case.schema.json"
+#: the core's key table, in the package's source directory
+CORE_KEYS_FILE = "core_keys.py"
 
 #: Values of the required keys (and of viscosity, required for a liquid) in
 #: the case `demps show-defaults` prints: a water column collapsing in a
@@ -391,6 +397,41 @@ def defaults_toml(scheme: str = P.lookup("scheme", "name").default, dim: int = 2
     return "\n".join(out) + "\n"
 
 
+# --- demps/core_keys.py -------------------------------------------------------------
+
+def core_keys_text(core) -> str:
+    """demps/core_keys.py as the compiled core `core` declares its keys."""
+    def entry(k: dict) -> str:
+        k = dict(k, choices=None if k["choices"] is None else tuple(k["choices"]))
+        return "    {" + ", ".join(f"{n!r}: {v!r}" for n, v in k.items()) + "},"
+
+    out = [
+        '"""The parameter keys of the core, as `demps._core.parameter_table()` and',
+        "`scheme_presets()` declare them: `Params::KEYS` in crates/demps-core/src/params.rs,",
+        "the one place a key and its default are written. `demps.params` takes the type,",
+        "choices and default of these case keys from here; `Case.sim_params` sends them.",
+        "",
+        f"Generated from the compiled core by `{REGENERATE}`; do not edit",
+        '(tests/test_scheme_presets.py fails when this differs from the core)."""',
+        "",
+        "from math import inf  # noqa: F401 - a default may be infinite",
+        "",
+        "#: key, case_key (None: computed by the front), type, choices, default_from",
+        '#: ("required", "preset": from SCHEMES, "fixed": `default`), default',
+        "KEYS = [",
+        *(entry(k) for k in core.parameter_table()),
+        "]",
+        "",
+        "#: The value of every \"preset\" key in each scheme preset.",
+        "PRESETS = {",
+    ]
+    for name, values in core.scheme_presets().items():
+        out.append(f"    {name!r}: {{")
+        out += [f"        {k!r}: {v!r}," for k, v in values.items()]
+        out.append("    },")
+    return "\n".join(out + ["}", ""])
+
+
 # --- python -m demps.reference -----------------------------------------------------
 
 def generated_files() -> dict[str, str]:
@@ -402,29 +443,47 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="python -m demps.reference",
         description=f"Rewrite docs/{REFERENCE_FILE} and docs/{SCHEMA_FILE} from "
-                    "python/demps/params.py.")
+                    f"python/demps/params.py, and {CORE_KEYS_FILE} from the compiled core.")
     ap.add_argument("--docs", default="docs", metavar="DIR",
                     help="directory of the generated files (default: docs)")
+    ap.add_argument("--source", default="python/demps", metavar="DIR",
+                    help=f"package source directory of {CORE_KEYS_FILE}, written when the "
+                         "core is built and the directory exists (default: python/demps)")
     ap.add_argument("--check", action="store_true",
                     help="write nothing; exit 1 if a file is missing or out of date")
     args = ap.parse_args(argv)
-    docs = Path(args.docs)
+    docs, source = Path(args.docs), Path(args.source)
+    files = {docs / name: text for name, text in generated_files().items()}
+    core = _core_or_none()
+    if core is not None and source.is_dir():
+        files[source / CORE_KEYS_FILE] = core_keys_text(core)
     stale = []
-    for name, text in generated_files().items():
-        path = docs / name
+    for path, text in files.items():
         current = path.read_text(encoding="utf-8") if path.is_file() else None
         if current == text:
             continue
         stale.append(path)
         if not args.check:
-            docs.mkdir(parents=True, exist_ok=True)
+            path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text, encoding="utf-8")
             print(f"demps: wrote {path}")
+            if path.name == CORE_KEYS_FILE:
+                print(f"demps: the docs derive from {path}: reinstall (pip install .) and run "
+                      f"`{REGENERATE}` again")
     if args.check and stale:
         for path in stale:
             print(f"demps: {path} is out of date; run `{REGENERATE}`", file=sys.stderr)
         return 1
     return 0
+
+
+def _core_or_none():
+    from .native import load_core
+
+    try:
+        return load_core()
+    except ImportError:
+        return None
 
 
 if __name__ == "__main__":  # pragma: no cover

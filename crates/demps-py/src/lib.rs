@@ -2,9 +2,9 @@
 //! arrays in and out, parameters from a dict, errors as Python exceptions.
 //! The time loop stays in Rust; Python sees the state between `advance` calls.
 
-use demps_core::scheme::{Gradient, Laplacian, PairDensity, SourceTerm, SurfaceCondition, SurfaceTest};
+use demps_core::params::{DefaultFrom, Key, Type, Value};
 use demps_core::framework::{DemCoupling, RigidBodies, Solids};
-use demps_core::{Kind, Params, PhaseTimes, Particles, PpeParams, Preconditioner, Scheme, Simulation as Sim, StepStats, TimeParams, Vector};
+use demps_core::{Kind, Params, PhaseTimes, Particles, Scheme, Simulation as Sim, StepStats, Vector};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -51,14 +51,6 @@ macro_rules! on_dim {
 mod dem;
 mod state;
 
-const PARAM_KEYS: &[&str] = &[
-    "l0", "re_number_density", "re_laplacian", "surface_beta", "gravity", "dt", "adaptive_dt", "courant_max", "dt_min", "dt_max",
-    "collision_distance", "collision_restitution", "preconditioner", "ppe_tolerance", "ppe_max_iterations", "amg_rebuild_interval", "compressibility",
-    "source_relaxation", "clamp_negative_pressure", "domain_min", "domain_max", "neighbour_skin", "scheme",
-    "escape_height", "surface_asymmetry", "shifting", "gradient_correction", "source", "gradient", "laplacian", "surface",
-    "surface_condition", "pair_density", "reorder_interval",
-];
-
 pub(crate) fn get<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<T>> {
     match d.get_item(key)? {
         None => Ok(None),
@@ -73,84 +65,43 @@ pub(crate) fn req<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &
     get(d, key)?.ok_or_else(|| PyValueError::new_err(format!("params.{key}: missing")))
 }
 
-fn vector<const D: usize>(d: &Bound<'_, PyDict>, key: &str) -> PyResult<Vector<D>> {
-    let v: Vec<f64> = req(d, key)?;
-    if v.len() != D {
-        return Err(PyValueError::new_err(format!("params.{key}: has {} components, expected {D}", v.len())));
+/// A params dict as the core takes it: each key looked up in
+/// `Params::KEYS` (its one declaration) and converted by its type there;
+/// what is missing takes the table's default (`Params::from_values`).
+fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
+    let mut given = Vec::with_capacity(d.len());
+    for (k, v) in d.iter() {
+        let k: String = k.extract()?;
+        let key = Params::<D>::KEYS.iter().find(|key| key.name == k).ok_or_else(|| PyValueError::new_err(format!("params.{k}: unknown parameter")))?;
+        given.push((key.name, to_value(&v, key)?));
     }
-    Ok(Vector::from_slice(&v))
+    Params::from_values(&given).map_err(|e| PyValueError::new_err(format!("params.{e}")))
 }
 
-fn params<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Params<D>> {
-    for k in d.keys() {
-        let k: String = k.extract()?;
-        if !PARAM_KEYS.contains(&k.as_str()) {
-            return Err(PyValueError::new_err(format!("params.{k}: unknown parameter")));
-        }
+fn to_value(v: &Bound<'_, PyAny>, key: &Key) -> PyResult<Value> {
+    fn ex<'py, T: FromPyObjectOwned<'py>>(v: &Bound<'py, PyAny>, key: &Key) -> PyResult<T> {
+        v.extract::<T>().map_err(|e| {
+            let e: PyErr = e.into();
+            PyValueError::new_err(format!("params.{}: {e}", key.name))
+        })
     }
-    let name: String = get(d, "scheme")?.unwrap_or_else(|| "paper".into());
-    let mut s = Scheme::by_name(&name).ok_or_else(|| PyValueError::new_err(format!("params.scheme: unknown scheme {name:?}")))?;
-    macro_rules! opt {
-        ($field:expr, $key:literal) => {
-            if let Some(v) = get(d, $key)? {
-                $field = v;
-            }
-        };
-    }
-    opt!(s.re_number_density, "re_number_density");
-    opt!(s.re_laplacian, "re_laplacian");
-    opt!(s.surface_beta, "surface_beta");
-    opt!(s.collision_distance, "collision_distance");
-    opt!(s.collision_restitution, "collision_restitution");
-    opt!(s.compressibility, "compressibility");
-    opt!(s.source_relaxation, "source_relaxation");
-    opt!(s.clamp_negative_pressure, "clamp_negative_pressure");
-    opt!(s.neighbour_skin, "neighbour_skin");
-    opt!(s.surface_asymmetry, "surface_asymmetry");
-    opt!(s.shifting, "shifting");
-    opt!(s.gradient_correction, "gradient_correction");
-    macro_rules! piece {
-        ($field:expr, $key:literal, $ty:ty) => {
-            if let Some(v) = get::<String>(d, $key)? {
-                $field = <$ty>::parse(&v).ok_or_else(|| {
-                    PyValueError::new_err(format!("params.{}: unknown {:?}; one of {:?}", $key, v, <$ty>::NAMES))
-                })?;
-            }
-        };
-    }
-    piece!(s.source, "source", SourceTerm);
-    piece!(s.gradient, "gradient", Gradient);
-    piece!(s.laplacian, "laplacian", Laplacian);
-    piece!(s.surface, "surface", SurfaceTest);
-    piece!(s.surface_condition, "surface_condition", SurfaceCondition);
-    piece!(s.pair_density, "pair_density", PairDensity);
-    let pre: String = get(d, "preconditioner")?.unwrap_or_else(|| "auto".into());
-    let dt: f64 = req(d, "dt")?;
-    let p = Params {
-        l0: req(d, "l0")?,
-        gravity: vector::<D>(d, "gravity")?,
-        scheme: s,
-        ppe: PpeParams {
-            preconditioner: Preconditioner::parse(&pre).ok_or_else(|| PyValueError::new_err(format!("params.preconditioner: unknown {pre:?} (auto, ic0, jacobi or amg)")))?,
-            tolerance: get(d, "ppe_tolerance")?.unwrap_or(1e-8),
-            max_iterations: get(d, "ppe_max_iterations")?.unwrap_or(1000),
-            amg_rebuild_interval: get(d, "amg_rebuild_interval")?.unwrap_or(1),
-        },
-        time: TimeParams {
-            dt,
-            adaptive: get(d, "adaptive_dt")?.unwrap_or(false),
-            courant_max: get(d, "courant_max")?.unwrap_or(0.2),
-            dt_min: get(d, "dt_min")?.unwrap_or(dt * 1e-3),
-            dt_max: get(d, "dt_max")?.unwrap_or(dt),
-        },
-        domain_min: vector::<D>(d, "domain_min")?,
-        domain_max: vector::<D>(d, "domain_max")?,
-        escape_height: get(d, "escape_height")?.unwrap_or(f64::INFINITY),
-        reorder_interval: get(d, "reorder_interval")?.unwrap_or(0),
-    };
-    p.validate().map_err(|e| PyValueError::new_err(format!("params.{e}")))?;
-    p.scheme.validate_for_dim(D).map_err(|e| PyValueError::new_err(format!("params.{e}")))?;
-    Ok(p)
+    Ok(match key.ty {
+        Type::Float => Value::Float(ex(v, key)?),
+        Type::Int => Value::Int(ex(v, key)?),
+        Type::Bool => Value::Bool(ex(v, key)?),
+        Type::Str(_) => Value::Str(ex(v, key)?),
+        Type::Vector => Value::Vector(ex(v, key)?),
+    })
+}
+
+fn from_value<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        Value::Float(x) => x.into_pyobject(py)?.into_any(),
+        Value::Int(x) => x.into_pyobject(py)?.into_any(),
+        Value::Bool(x) => x.into_pyobject(py)?.to_owned().into_any(),
+        Value::Str(x) => x.into_pyobject(py)?.into_any(),
+        Value::Vector(x) => pyo3::types::PyList::new(py, x)?.into_any(),
+    })
 }
 
 fn build<const D: usize>(
@@ -553,37 +504,50 @@ fn set_threads(n: usize) -> PyResult<()> {
     pool_with(Some(n)).map(|_| ())
 }
 
-/// The preset values of a scheme, so that the Python declarations can be
-/// checked against the core (tests/test_scheme_presets.py).
+/// `Params::KEYS`, the one declaration of every key of `Simulation(params=…)`,
+/// in order: key, case_key (the case-file key, or None where the front
+/// computes the value), type ("float", "int", "bool", "str", "vector"),
+/// choices (of a "str"), default_from ("required", "preset" or "fixed") and
+/// default (the value of a "fixed" one, else None). The Python front
+/// generates `demps/core_keys.py` from it (`python -m demps.reference`).
 #[pyfunction]
-fn scheme_defaults<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
-    let s = Scheme::by_name(name).ok_or_else(|| PyValueError::new_err(format!("scheme: unknown {name:?}")))?;
-    let d = PyDict::new(py);
-    d.set_item("re_number_density", s.re_number_density)?;
-    d.set_item("re_laplacian", s.re_laplacian)?;
-    d.set_item("surface_beta", s.surface_beta)?;
-    d.set_item("collision_distance", s.collision_distance)?;
-    d.set_item("collision_restitution", s.collision_restitution)?;
-    d.set_item("compressibility", s.compressibility)?;
-    d.set_item("source_relaxation", s.source_relaxation)?;
-    d.set_item("clamp_negative_pressure", s.clamp_negative_pressure)?;
-    d.set_item("neighbour_skin", s.neighbour_skin)?;
-    d.set_item("surface_asymmetry", s.surface_asymmetry)?;
-    d.set_item("shifting", s.shifting)?;
-    d.set_item("gradient_correction", s.gradient_correction)?;
-    d.set_item("source", s.source.name())?;
-    d.set_item("gradient", s.gradient.name())?;
-    d.set_item("laplacian", s.laplacian.name())?;
-    d.set_item("surface", s.surface.name())?;
-    d.set_item("surface_condition", s.surface_condition.name())?;
-    d.set_item("pair_density", s.pair_density.name())?;
-    Ok(d)
+fn parameter_table<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    Params::<2>::KEYS
+        .iter()
+        .map(|k| {
+            let d = PyDict::new(py);
+            d.set_item("key", k.name)?;
+            d.set_item("case_key", k.case_key)?;
+            d.set_item("type", k.ty.name())?;
+            d.set_item("choices", k.ty.choices())?;
+            d.set_item(
+                "default_from",
+                match k.default {
+                    DefaultFrom::Required => "required",
+                    DefaultFrom::Preset => "preset",
+                    DefaultFrom::Fixed => "fixed",
+                },
+            )?;
+            let v = Params::<2>::default_value(k.name).map(|v| from_value(py, &v)).transpose()?;
+            d.set_item("default", v)?;
+            Ok(d)
+        })
+        .collect()
 }
 
-/// Every key `Simulation(params=…)` accepts.
+/// {preset name: {key: value}} of every "preset" key of `parameter_table()`
+/// (`Scheme::paper`, `Scheme::modern`), in table order.
 #[pyfunction]
-fn param_keys() -> Vec<&'static str> {
-    PARAM_KEYS.to_vec()
+fn scheme_presets<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    for &name in Scheme::NAMES {
+        let d = PyDict::new(py);
+        for (k, v) in Params::<2>::preset_values(name).expect("a preset of Scheme::NAMES") {
+            d.set_item(k, from_value(py, &v)?)?;
+        }
+        out.set_item(name, d)?;
+    }
+    Ok(out)
 }
 
 #[pyfunction]
@@ -602,8 +566,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<dem::DemSimulation>()?;
     m.add_function(wrap_pyfunction!(set_threads, m)?)?;
     m.add_function(wrap_pyfunction!(threads, m)?)?;
-    m.add_function(wrap_pyfunction!(scheme_defaults, m)?)?;
-    m.add_function(wrap_pyfunction!(param_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(parameter_table, m)?)?;
+    m.add_function(wrap_pyfunction!(scheme_presets, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     Ok(())
