@@ -351,6 +351,7 @@ keys! {
     escape_height: f64 => escape_height, None, Fixed = f64::INFINITY;
 }
 
+/// The text of a preset or piece name; no key of the table is a free string.
 impl ParamValue for String {
     const TYPE: Type = Type::Str(&[]);
     fn to_value(&self) -> Value {
