@@ -86,3 +86,19 @@ def test_the_binding_alone_takes_the_same_defaults():
         runs.append((sim.positions(), sim.pressure()))
     for a, b in zip(*runs):
         np.testing.assert_array_equal(a, b)
+
+
+def test_regenerate_command_writes_core_keys(tmp_path):
+    import subprocess
+    import sys
+
+    src = tmp_path / "src"
+    src.mkdir()
+    run = [sys.executable, "-m", "demps.reference", "--docs", str(tmp_path / "docs"),
+           "--source", str(src)]
+    assert subprocess.run(run + ["--check"], capture_output=True).returncode == 1
+    r = subprocess.run(run, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (src / R.CORE_KEYS_FILE).read_text(encoding="utf-8") == R.core_keys_text(core)
+    assert "reinstall" in r.stdout  # the docs derive from it
+    assert subprocess.run(run + ["--check"], capture_output=True).returncode == 0
