@@ -26,6 +26,7 @@ from typing import Any
 
 from . import params as P
 from .case import fmt_value
+from .native import load_core
 
 __all__ = ["REGENERATE", "REFERENCE_FILE", "SCHEMA_FILE", "CORE_KEYS_FILE", "EXAMPLES",
            "reference_markdown", "case_schema", "schema_text", "defaults_toml",
@@ -478,8 +479,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _core_or_none():
-    from .native import load_core
-
     try:
         return load_core()
     except ImportError:
