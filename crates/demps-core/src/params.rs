@@ -263,17 +263,31 @@ impl<const D: usize> ParamValue for Vector<D> {
     }
 }
 
+/// The case-file key of a table entry: `[in section]` (the same name),
+/// `[in section as name]`, or `[computed]` by the front.
+macro_rules! case_key {
+    ($key:ident, computed) => {
+        None
+    };
+    ($key:ident, in $section:ident) => {
+        Some(concat!(stringify!($section), ".", stringify!($key)))
+    };
+    ($key:ident, in $section:ident as $name:ident) => {
+        Some(concat!(stringify!($section), ".", stringify!($name)))
+    };
+}
+
 /// The key table and the access by name that follows from it. Each entry:
-/// `key: Rust type => field path, case-file key, default [= value]`; the
+/// `key: Rust type => field path, [case-file key], default [= value]`; the
 /// key `scheme` (the preset, applied first) is the one written by hand.
 macro_rules! keys {
-    ($($key:ident: $ty:ty => $($path:ident).+, $case:expr, $default:ident $(= $value:expr)?;)*) => {
+    ($($key:ident: $ty:ty => $($path:ident).+, [$($case:tt)+], $default:ident $(= $value:expr)?;)*) => {
         impl<const D: usize> Params<D> {
             /// Every key of a params dict, `scheme` first: the one place a
             /// key, its type and its default are written.
             pub const KEYS: &'static [Key] = &[
                 Key { name: "scheme", case_key: Some("scheme.name"), ty: Type::Str(Scheme::NAMES), default: DefaultFrom::Fixed },
-                $(Key { name: stringify!($key), case_key: $case, ty: <$ty as ParamValue>::TYPE, default: DefaultFrom::$default },)*
+                $(Key { name: stringify!($key), case_key: case_key!($key, $($case)+), ty: <$ty as ParamValue>::TYPE, default: DefaultFrom::$default },)*
             ];
 
             /// The value of `key` (None: no such key).
@@ -313,42 +327,42 @@ macro_rules! keys {
 
 // The order is that of the [scheme] keys in a resolved case.
 keys! {
-    l0: f64 => l0, Some("particles.l0"), Required;
-    gravity: Vector<D> => gravity, Some("physics.gravity"), Required;
-    dt: f64 => time.dt, Some("time.dt"), Required;
-    adaptive_dt: bool => time.adaptive, Some("time.adaptive"), Fixed = false;
-    courant_max: f64 => time.courant_max, Some("time.courant_max"), Fixed = 0.2;
-    dt_min: f64 => time.dt_min, Some("time.dt_min"), Required;
-    dt_max: f64 => time.dt_max, Some("time.dt_max"), Required;
-    re_number_density: f64 => scheme.re_number_density, Some("scheme.re_number_density"), Preset;
-    re_laplacian: f64 => scheme.re_laplacian, Some("scheme.re_laplacian"), Preset;
-    surface_beta: f64 => scheme.surface_beta, Some("scheme.surface_beta"), Preset;
-    collision_distance: f64 => scheme.collision_distance, Some("scheme.collision_distance"), Preset;
-    collision_restitution: f64 => scheme.collision_restitution, Some("scheme.collision_restitution"), Preset;
-    preconditioner: Preconditioner => ppe.preconditioner, Some("scheme.preconditioner"), Fixed = Preconditioner::Auto;
-    ppe_tolerance: f64 => ppe.tolerance, Some("scheme.ppe_tolerance"), Fixed = 1e-8;
-    ppe_max_iterations: usize => ppe.max_iterations, Some("scheme.ppe_max_iterations"), Fixed = 1000usize;
+    l0: f64 => l0, [in particles], Required;
+    gravity: Vector<D> => gravity, [in physics], Required;
+    dt: f64 => time.dt, [in time], Required;
+    adaptive_dt: bool => time.adaptive, [in time as adaptive], Fixed = false;
+    courant_max: f64 => time.courant_max, [in time], Fixed = 0.2;
+    dt_min: f64 => time.dt_min, [in time], Required;
+    dt_max: f64 => time.dt_max, [in time], Required;
+    re_number_density: f64 => scheme.re_number_density, [in scheme], Preset;
+    re_laplacian: f64 => scheme.re_laplacian, [in scheme], Preset;
+    surface_beta: f64 => scheme.surface_beta, [in scheme], Preset;
+    collision_distance: f64 => scheme.collision_distance, [in scheme], Preset;
+    collision_restitution: f64 => scheme.collision_restitution, [in scheme], Preset;
+    preconditioner: Preconditioner => ppe.preconditioner, [in scheme], Fixed = Preconditioner::Auto;
+    ppe_tolerance: f64 => ppe.tolerance, [in scheme], Fixed = 1e-8;
+    ppe_max_iterations: usize => ppe.max_iterations, [in scheme], Fixed = 1000usize;
     // An AMG hierarchy serves this many steps (docs/performance.md).
-    amg_rebuild_interval: u64 => ppe.amg_rebuild_interval, Some("scheme.amg_rebuild_interval"), Fixed = 20u64;
-    compressibility: f64 => scheme.compressibility, Some("scheme.compressibility"), Preset;
-    source_relaxation: f64 => scheme.source_relaxation, Some("scheme.source_relaxation"), Preset;
-    clamp_negative_pressure: bool => scheme.clamp_negative_pressure, Some("scheme.clamp_negative_pressure"), Preset;
-    neighbour_skin: f64 => scheme.neighbour_skin, Some("scheme.neighbour_skin"), Preset;
-    surface_asymmetry: f64 => scheme.surface_asymmetry, Some("scheme.surface_asymmetry"), Preset;
-    shifting: f64 => scheme.shifting, Some("scheme.shifting"), Preset;
-    gradient_correction: bool => scheme.gradient_correction, Some("scheme.gradient_correction"), Preset;
-    source: SourceTerm => scheme.source, Some("scheme.source"), Preset;
-    gradient: Gradient => scheme.gradient, Some("scheme.gradient"), Preset;
-    laplacian: Laplacian => scheme.laplacian, Some("scheme.laplacian"), Preset;
-    surface: SurfaceTest => scheme.surface, Some("scheme.surface"), Preset;
-    surface_condition: SurfaceCondition => scheme.surface_condition, Some("scheme.surface_condition"), Preset;
-    pair_density: PairDensity => scheme.pair_density, Some("scheme.pair_density"), Preset;
+    amg_rebuild_interval: u64 => ppe.amg_rebuild_interval, [in scheme], Fixed = 20u64;
+    compressibility: f64 => scheme.compressibility, [in scheme], Preset;
+    source_relaxation: f64 => scheme.source_relaxation, [in scheme], Preset;
+    clamp_negative_pressure: bool => scheme.clamp_negative_pressure, [in scheme], Preset;
+    neighbour_skin: f64 => scheme.neighbour_skin, [in scheme], Preset;
+    surface_asymmetry: f64 => scheme.surface_asymmetry, [in scheme], Preset;
+    shifting: f64 => scheme.shifting, [in scheme], Preset;
+    gradient_correction: bool => scheme.gradient_correction, [in scheme], Preset;
+    source: SourceTerm => scheme.source, [in scheme], Preset;
+    gradient: Gradient => scheme.gradient, [in scheme], Preset;
+    laplacian: Laplacian => scheme.laplacian, [in scheme], Preset;
+    surface: SurfaceTest => scheme.surface, [in scheme], Preset;
+    surface_condition: SurfaceCondition => scheme.surface_condition, [in scheme], Preset;
+    pair_density: PairDensity => scheme.pair_density, [in scheme], Preset;
     // Measured slower on the shipped cases (docs/performance.md): off.
-    reorder_interval: u64 => reorder_interval, Some("scheme.reorder_interval"), Fixed = 0u64;
-    domain_min: Vector<D> => domain_min, None, Required;
-    domain_max: Vector<D> => domain_max, None, Required;
+    reorder_interval: u64 => reorder_interval, [in scheme], Fixed = 0u64;
+    domain_min: Vector<D> => domain_min, [computed], Required;
+    domain_max: Vector<D> => domain_max, [computed], Required;
     // Never: the front sets the top of an open tank.
-    escape_height: f64 => escape_height, None, Fixed = f64::INFINITY;
+    escape_height: f64 => escape_height, [computed], Fixed = f64::INFINITY;
 }
 
 /// The text of a preset or piece name; no key of the table is a free string.
