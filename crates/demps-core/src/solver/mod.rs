@@ -1,0 +1,601 @@
+//! The MPS time step (Koshizuka & Oka 1996; Gotoh et al. 2003, section 2)
+//! as a sequence of named phases. `Simulation::step_with` calls them in
+//! order; each is a method of the integrator that hands the particle arrays
+//! and what it reads to a function of `phases` (or to the pressure solver),
+//! and the solid model's hooks ([`crate::framework::SolidModel`]) run
+//! between them:
+//!
+//! | phase | what | code |
+//! |---|---|---|
+//! | start | storage reordered (every `reorder_interval` steps), neighbour list at r^n, r^n and u^n kept | `start_step`, `neighbours.rs` |
+//! | | hook 1 `before_explicit` | |
+//! | 1. predict | explicit stage: viscosity (eq. 10), hook 2 `add_acceleration`, gravity → u*, r* (eq. 6); neighbour list at r* | `predict`, `phases::viscosity`, `phases::predict` |
+//! | 2. collide | particle collisions on u*, r* (Koshizuka et al. 1998) | `collide`, `phases::collide` |
+//! | 3. detect surface | n* (weight eq. 13) and the free-surface flags | `detect_surface`, `phases::detect_surface` |
+//! | | hook 3 `before_pressure` | |
+//! | 4. solve pressure | source and matrix, preconditioner, PCG and its fallback (K&O 1996) | `solve_pressure`, `pressure.rs` |
+//! | | hook 4 `after_pressure` | |
+//! | 5. correct | u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ (eq. 9) | `correct`, `phases::correct` |
+//! | 6. shift | particle shifting, when the scheme asks for it | `shift`, `phases::shift` |
+//! | 7. solids | hook 5 `after_step` (DEM contacts, rigid projection) | [`crate::framework`] |
+//! | 8. finish | clock, lost spray, state checks, Courant number, next Δt | `finish`, `timestep.rs` |
+//!
+//! A step whose pressure solve fails, or whose hooks 1–4 fail, is undone:
+//! the particles go back to r^n, u^n and the clock stays. Every phase
+//! reads and writes flat per-particle arrays and named work buffers
+//! (`Workspace`), one meaning each, sized once and reused.
+//!
+//! [`Simulation::step`] is a function of the particle state and the
+//! parameters alone: the work buffers only hold values within a step, so a
+//! restarted run repeats an uninterrupted one bit for bit.
+
+mod neighbours;
+mod phases;
+mod pressure;
+mod stats;
+mod timestep;
+
+pub use stats::{PhaseTimes, StepStats};
+
+use crate::error::{check_lengths, input_err, Error, Result};
+use crate::framework::{NoSolids, SolidModel, StepView};
+use crate::mps::ghost::GhostReference;
+use crate::mps::kernel::{higher_order_laplacian_coeff, LatticeReference};
+use crate::mps::operators::number_density;
+use crate::mps::ppe::LaplacianWeights;
+use crate::params::Params;
+use crate::particles::Particles;
+use crate::scheme::{Laplacian, SurfaceCondition};
+use crate::vector::Vector;
+use neighbours::NeighbourCache;
+use pressure::{PressureInput, PressureSolver, Solved};
+use rayon::prelude::*;
+use stats::{Phase, Stopwatch};
+use timestep::{CourantExceeded, StepControl};
+
+/// r^n and u^n: the solid model starts from r^n, and a failed step is
+/// undone from them.
+#[derive(Default)]
+struct Start<const D: usize> {
+    pos: Vec<Vector<D>>,
+    vel: Vec<Vector<D>>,
+}
+
+/// The work buffers of the step, one meaning each: sized once (on first
+/// use), reused, never part of the state.
+#[derive(Default)]
+struct Workspace<const D: usize> {
+    start: Start<D>,
+    /// Explicit-stage acceleration: the viscous term and the solid model's
+    /// forces (gravity is added in the update).
+    acc: Vec<Vector<D>>,
+    /// Collision velocity change Δu.
+    collision_du: Vec<Vector<D>>,
+    /// Dn/Dt of the mixed source.
+    dn_dt: Vec<f64>,
+    /// p̂_i, the smallest pressure around i (gradient).
+    p_hat: Vec<f64>,
+    /// Outward normals of the surface particles (ghost condition only).
+    normal: Vec<Vector<D>>,
+    /// Gradient correction matrices.
+    correction: Vec<[Vector<D>; D]>,
+    /// ⟨∇p⟩_i of the correction.
+    grad_p: Vec<Vector<D>>,
+    /// Shifting displacement δr.
+    shift_dr: Vec<Vector<D>>,
+    /// Morton keys, the new order and its inverse (reordering).
+    order_keys: Vec<(u64, u32)>,
+    order: Vec<u32>,
+    new_index: Vec<u32>,
+}
+
+pub struct Simulation<const D: usize> {
+    pub particles: Particles<D>,
+    pub params: Params<D>,
+    /// Reference values for the number-density/gradient radius.
+    pub reference: LatticeReference,
+    /// Reference values for the Laplacian radius.
+    pub reference_laplacian: LatticeReference,
+    /// The PPE's Laplacian pair weight.
+    pub laplacian: LaplacianWeights,
+    /// The surface ghosts' constants (`SurfaceCondition::Ghost` only).
+    pub ghost: Option<GhostReference>,
+    pub time: f64,
+    pub step_count: u64,
+    /// Time step of the next step.
+    pub dt: f64,
+    pub last: StepStats,
+    /// The solid model of the framework ([`NoSolids`] for fluid and
+    /// two-fluid); installed by `set_solids`, which also marks its particles.
+    pub(crate) solids: Box<dyn SolidModel<D>>,
+    neighbours: NeighbourCache<D>,
+    pressure: PressureSolver,
+    ws: Workspace<D>,
+}
+
+/// The lengths [m] and lattice constants a step reads.
+#[derive(Clone, Copy)]
+struct Constants {
+    l0: f64,
+    /// Number-density (and gradient) radius, Laplacian radius.
+    re_n: f64,
+    re_l: f64,
+    n0: f64,
+    /// d/n0 of the gradient and the shifting.
+    d_n0: f64,
+    /// 2d/(λ n0) of the viscous term.
+    lap_coeff: f64,
+}
+
+/// The hooks of the solid model that see the particles alone (hook 2,
+/// `add_acceleration`, also sees the acceleration: `Simulation::predict`).
+#[derive(Clone, Copy)]
+enum Hook {
+    BeforeExplicit,
+    BeforePressure,
+    AfterPressure,
+    AfterStep,
+}
+
+/// What the hooks of the solid model see (`framework::StepView`).
+fn view<'a, const D: usize>(particles: &'a mut Particles<D>, nl: &'a NeighbourCache<D>, start: &'a Start<D>, params: &'a Params<D>, time: f64, dt: f64) -> StepView<'a, D> {
+    StepView { particles, neighbours: &nl.list, start_pos: &start.pos, start_vel: &start.vel, params, time, dt }
+}
+
+impl<const D: usize> Simulation<D> {
+    pub fn new(mut particles: Particles<D>, params: Params<D>) -> Result<Self> {
+        params.validate()?;
+        params.scheme.validate_for_dim(D)?;
+        let n = particles.len();
+        check_lengths(
+            "",
+            n,
+            &[("velocities", particles.vel.len()), ("kind", particles.kind.len()), ("density", particles.density.len()), ("viscosity", particles.viscosity.len())],
+        )?;
+        if n == 0 {
+            return input_err("positions", "no particles");
+        }
+        for i in 0..n {
+            if !particles.pos[i].is_finite() || !particles.vel[i].is_finite() {
+                return input_err("positions", format!("particle {i} has a non-finite position or velocity"));
+            }
+            if !(particles.density[i] > 0.0 && particles.density[i].is_finite()) {
+                return input_err("density", format!("particle {i}: {} must be > 0", particles.density[i]));
+            }
+            if !(particles.viscosity[i] >= 0.0 && particles.viscosity[i].is_finite()) {
+                return input_err("viscosity", format!("particle {i}: {} must be >= 0", particles.viscosity[i]));
+            }
+            if phases::outside(&particles.pos[i], &params) {
+                return input_err("positions", format!("particle {i} at {:?} is outside the domain", particles.pos[i].0));
+            }
+        }
+        particles.pressure.resize(n, 0.0);
+        particles.number_density.resize(n, 0.0);
+        particles.free_surface.resize(n, false);
+        if particles.id.len() != n {
+            particles.id = (0..n as u32).collect();
+        }
+        let s = &params.scheme;
+        let reference = LatticeReference::compute::<D>(params.l0, s.re_number_density * params.l0);
+        let (l0, re_l) = (params.l0, s.re_laplacian * params.l0);
+        let reference_laplacian = LatticeReference::compute::<D>(l0, re_l);
+        let laplacian = LaplacianWeights {
+            form: s.laplacian,
+            re: re_l,
+            coeff: match s.laplacian {
+                Laplacian::Standard => reference_laplacian.laplacian_coeff::<D>(),
+                Laplacian::HigherOrder => higher_order_laplacian_coeff::<D>(l0, re_l),
+            },
+        };
+        let ghost = (s.surface_condition == SurfaceCondition::Ghost).then(|| GhostReference::compute::<D>(&laplacian, l0, s.re_number_density * l0));
+        let dt = params.time.dt;
+        let mut sim = Simulation {
+            particles,
+            params,
+            reference,
+            reference_laplacian,
+            laplacian,
+            ghost,
+            time: 0.0,
+            step_count: 0,
+            dt,
+            last: StepStats::default(),
+            solids: Box::new(NoSolids),
+            neighbours: NeighbourCache::default(),
+            pressure: PressureSolver::default(),
+            ws: Workspace::default(),
+        };
+        sim.initial_number_density();
+        Ok(sim)
+    }
+
+    /// Install the solid model of the framework (after `new`, before the
+    /// first step).
+    pub fn set_solids(&mut self, mut model: impl SolidModel<D>) {
+        self.particles.body.clear();
+        model.attach(&mut self.particles);
+        self.solids = Box::new(model);
+    }
+
+    /// The solid model of the run.
+    pub fn solids(&self) -> &dyn SolidModel<D> {
+        self.solids.as_ref()
+    }
+
+    /// The solid model, if it is an `M` (the binding's typed access to a
+    /// framework, e.g. `DemCoupling`).
+    pub fn solid_model<M: SolidModel<D>>(&self) -> Option<&M> {
+        self.solids.as_any().downcast_ref()
+    }
+
+    pub fn solid_model_mut<M: SolidModel<D>>(&mut self) -> Option<&mut M> {
+        self.solids.as_any_mut().downcast_mut()
+    }
+
+    /// n and surface flags of the initial state, so that frame 0 shows them.
+    fn initial_number_density(&mut self) {
+        self.neighbours.rebuild(&self.particles.pos, &self.particles.kind, &self.params);
+        let re = self.params.scheme.re_number_density * self.params.l0;
+        let p = &mut self.particles;
+        number_density(&p.pos, &self.neighbours.list, re, &mut p.number_density);
+        phases::flag_surface(p, &self.neighbours.list, &self.params.scheme, re, self.params.l0, self.reference.n0);
+    }
+
+    /// The kept AMG hierarchy (saved with the state).
+    pub(crate) fn kept_amg(&self) -> &crate::linalg::ReusedAmg {
+        self.pressure.kept_amg()
+    }
+
+    /// Take a checkpoint's AMG schedule (None: an older checkpoint without
+    /// one; the next solve builds a hierarchy).
+    pub(crate) fn restore_kept_amg(&mut self, saved: Option<crate::state::SavedAmg>) {
+        let amg = self.pressure.kept_amg_mut();
+        match saved {
+            Some(a) => amg.restore(a.matrix, a.source_row, a.age, a.first_iterations, a.last_iterations),
+            None => amg.void(),
+        }
+    }
+
+    /// The list is void: the next step builds a new one.
+    pub(crate) fn invalidate_neighbours(&mut self) {
+        self.neighbours.invalidate();
+    }
+
+    /// Advance by one step of size `self.dt`.
+    pub fn step(&mut self) -> Result<StepStats> {
+        let dt = self.dt;
+        self.step_with(dt)
+    }
+
+    /// Step until `t_end` (the steps before it evened out to land on it), until
+    /// `max_wall` seconds have passed or after `max_steps` steps. Returns the
+    /// number of steps taken.
+    pub fn advance(&mut self, t_end: f64, max_wall: Option<f64>, max_steps: Option<u64>, mut on_step: impl FnMut(&StepStats)) -> Result<u64> {
+        let start = std::time::Instant::now();
+        let mut steps = 0;
+        while t_end - self.time > 1e-9 * self.dt {
+            // Whole steps no longer than dt up to t_end (see `even_steps`).
+            let (_, dt) = crate::stepping::even_steps(t_end - self.time, self.dt);
+            let s = self.step_with(dt)?;
+            on_step(&s);
+            steps += 1;
+            if max_steps.is_some_and(|m| steps >= m) {
+                break;
+            }
+            if let Some(w) = max_wall {
+                if start.elapsed().as_secs_f64() > w {
+                    break;
+                }
+            }
+        }
+        Ok(steps)
+    }
+
+    /// One step of length `dt`: the phases of the module docs in order.
+    fn step_with(&mut self, dt: f64) -> Result<StepStats> {
+        let k = self.constants();
+        let mut stats = StepStats { dt, ..Default::default() };
+        let mut sw = Stopwatch::start();
+        self.start_step(&mut sw);
+        self.hook(Hook::BeforeExplicit, dt, &mut sw)?;
+        stats.rebuilt_at_prediction = self.predict(&k, dt, &mut sw)?;
+        self.collide(&k, dt);
+        stats.n_free_surface = self.detect_surface(&k);
+        sw.lap(Phase::Operators);
+        self.hook(Hook::BeforePressure, dt, &mut sw)?;
+        let solved = self.solve_pressure(&k, dt, &mut sw)?;
+        (stats.ppe, stats.ppe_fallback) = (solved.stats, solved.fallback);
+        self.hook(Hook::AfterPressure, dt, &mut sw)?;
+        self.correct(&k, dt);
+        self.shift(&k);
+        sw.lap(Phase::Operators);
+        let solids = self.hook(Hook::AfterStep, dt, &mut sw);
+        stats.dem_contact_updates = self.solids.contact_updates();
+        self.finish(dt, solids, stats, sw)
+    }
+
+    /// The lengths and lattice constants of a step, from the parameters.
+    fn constants(&self) -> Constants {
+        let (l0, s) = (self.params.l0, &self.params.scheme);
+        let n0 = self.reference.n0;
+        Constants {
+            l0,
+            re_n: s.re_number_density * l0,
+            re_l: s.re_laplacian * l0,
+            n0,
+            d_n0: D as f64 / n0,
+            lap_coeff: self.reference_laplacian.laplacian_coeff::<D>(),
+        }
+    }
+
+    /// Start: the storage reordered (every `reorder_interval` steps), the
+    /// neighbour list at r^n, r^n and u^n kept.
+    fn start_step(&mut self, sw: &mut Stopwatch) {
+        let every = self.params.reorder_interval;
+        if every > 0 && self.step_count % every == 0 {
+            self.reorder();
+        }
+        self.neighbours.refresh(&self.particles.pos, &self.particles.kind, &self.params);
+        sw.lap(Phase::Neighbours);
+        self.keep_start();
+        sw.lap(Phase::Operators);
+    }
+
+    /// Run one hook of the solid model (`framework` module docs). On an
+    /// error of hooks 1–4 the particles are put back at r^n, u^n.
+    fn hook(&mut self, hook: Hook, dt: f64, sw: &mut Stopwatch) -> Result<()> {
+        let mut v = view(&mut self.particles, &self.neighbours, &self.ws.start, &self.params, self.time, dt);
+        let m = &mut self.solids;
+        let r = match hook {
+            Hook::BeforeExplicit => m.before_explicit(&mut v),
+            Hook::BeforePressure => m.before_pressure(&mut v),
+            Hook::AfterPressure => m.after_pressure(&mut v),
+            Hook::AfterStep => m.after_step(&mut v),
+        };
+        sw.lap(Phase::Solids);
+        if r.is_err() && !matches!(hook, Hook::AfterStep) {
+            self.undo();
+        }
+        r
+    }
+
+    /// 1. Predict, the explicit stage (eqs 6, 10): viscosity, the solid
+    /// model's forces (hook 2) and gravity → u*, r*; then the neighbour
+    /// list at r*. True if the list had to be rebuilt there.
+    fn predict(&mut self, k: &Constants, dt: f64, sw: &mut Stopwatch) -> Result<bool> {
+        let ws = &mut self.ws;
+        ws.acc.resize(self.particles.len(), Vector::zero());
+        phases::viscosity(&self.particles, &self.neighbours.list, k.re_l, k.lap_coeff, &mut ws.acc);
+        sw.lap(Phase::Operators);
+        let forces = self.solids.add_acceleration(&mut view(&mut self.particles, &self.neighbours, &ws.start, &self.params, self.time, dt), &mut ws.acc);
+        sw.lap(Phase::Solids);
+        forces?;
+        phases::predict(&mut self.particles, &ws.acc, self.params.gravity, dt);
+        sw.lap(Phase::Operators);
+        // Pairs within re at r* are all listed unless a particle moved more
+        // than half the skin since the list was built.
+        let rebuilt = self.neighbours.refresh(&self.particles.pos, &self.particles.kind, &self.params);
+        sw.lap(Phase::Neighbours);
+        Ok(rebuilt)
+    }
+
+    /// 2. Collide (Koshizuka et al. 1998) on u*, r*.
+    fn collide(&mut self, k: &Constants, dt: f64) {
+        let s = &self.params.scheme;
+        let du = &mut self.ws.collision_du;
+        du.resize(self.particles.len(), Vector::zero());
+        phases::collide(&mut self.particles, &self.neighbours.list, s.collision_distance * k.l0, s.collision_restitution, dt, du);
+    }
+
+    /// 3. Detect surface: n* and the free-surface flags; returns how many
+    /// particles are on the surface.
+    fn detect_surface(&mut self, k: &Constants) -> usize {
+        phases::detect_surface(&mut self.particles, &self.neighbours.list, &self.params.scheme, k.re_n, k.l0, k.n0)
+    }
+
+    /// 4. Solve pressure: source and matrix at r*, preconditioner, PCG and
+    /// its fallback (`pressure::PressureSolver`); the solution scattered to
+    /// the particles, clamped at 0 where the scheme asks. A failed solve
+    /// undoes the step.
+    fn solve_pressure(&mut self, k: &Constants, dt: f64, sw: &mut Stopwatch) -> Result<Solved> {
+        let input = PressureInput { nl: &self.neighbours.list, scheme: &self.params.scheme, laplacian: self.laplacian, ghost: self.ghost, n0: k.n0, re_n: k.re_n, dt };
+        self.pressure.assemble(&self.particles, &input, &mut self.ws.dn_dt);
+        sw.lap(Phase::PpeAssembly);
+        self.pressure.precondition(&self.params.ppe, D);
+        sw.lap(Phase::PpePreconditioner);
+        let solved = match self.pressure.solve(&self.params.ppe) {
+            Ok(solved) => solved,
+            Err(failure) => {
+                let (time, step) = (self.time + dt, self.step_count + 1);
+                // A NaN in the state is the cause, not the solver.
+                let nan = phases::non_finite(&self.particles, time, step);
+                // Undo the step, so that the run stays at the state it had
+                // before it (a consistent state to inspect or checkpoint).
+                self.undo();
+                return Err(nan.unwrap_or_else(|| failure.error(time, step)));
+            }
+        };
+        sw.lap(Phase::PpeSolve);
+        let p = &mut self.particles;
+        self.pressure.scatter(&mut p.pressure);
+        if self.params.scheme.clamp_negative_pressure {
+            p.pressure.par_iter_mut().for_each(|x| *x = x.max(0.0));
+        }
+        sw.lap(Phase::Operators);
+        Ok(solved)
+    }
+
+    /// 5. Correct (eq. 9): u = u* − Δt ∇p/ρ, r = r* − Δt² ∇p/ρ.
+    fn correct(&mut self, k: &Constants, dt: f64) {
+        let ws = &mut self.ws;
+        let buffers = phases::CorrectionBuffers { p_hat: &mut ws.p_hat, normal: &mut ws.normal, correction: &mut ws.correction, grad_p: &mut ws.grad_p };
+        phases::correct(&mut self.particles, &self.neighbours.list, &self.params.scheme, self.ghost, k.re_n, k.n0, k.d_n0, dt, buffers);
+    }
+
+    /// 6. Shift, when the scheme asks for it.
+    fn shift(&mut self, k: &Constants) {
+        phases::shift(&mut self.particles, &self.neighbours.list, &self.params.scheme, k.re_n, k.d_n0, k.l0, &mut self.ws.shift_dr);
+    }
+
+    /// 8. Finish: the clock, lost spray, state checks, Courant number and
+    /// the next Δt. `solids` is what hook 5 returned: its error ends the
+    /// step after the clock, so that the run's clock and the failure agree.
+    fn finish(&mut self, dt: f64, solids: Result<()>, mut stats: StepStats, mut sw: Stopwatch) -> Result<StepStats> {
+        self.time += dt;
+        self.step_count += 1;
+        solids?;
+        stats.time = self.time;
+        stats.n_lost = phases::remove_escaped(&mut self.particles, &self.params);
+        if stats.n_lost > 0 {
+            self.invalidate_neighbours();
+        }
+        phases::check_state(&self.particles, &self.params, self.time, self.step_count)?;
+        let (vmax, imax) = self.max_speed();
+        stats.max_speed = vmax;
+        stats.courant = vmax * dt / self.params.l0;
+        sw.lap(Phase::Other);
+        stats.phases = sw.times;
+        self.last = stats;
+        self.choose_next_dt(&stats, imax)?;
+        Ok(stats)
+    }
+
+    /// r^n and u^n of the step about to run.
+    fn keep_start(&mut self) {
+        let (p, start) = (&self.particles, &mut self.ws.start);
+        start.pos.clear();
+        start.pos.extend_from_slice(&p.pos);
+        start.vel.clear();
+        start.vel.extend_from_slice(&p.vel);
+    }
+
+    /// Put the particles back at r^n, u^n (a failed step).
+    fn undo(&mut self) {
+        let (p, start) = (&mut self.particles, &self.ws.start);
+        p.pos.copy_from_slice(&start.pos);
+        p.vel.copy_from_slice(&start.vel);
+    }
+
+    /// Store the particles along the Z-curve of the neighbour cells.
+    fn reorder(&mut self) {
+        let ws = &mut self.ws;
+        let h = self.params.max_radius() + self.params.scheme.neighbour_skin * self.params.l0;
+        crate::neighbour::morton_order(&self.particles.pos, self.params.domain_min, h, &mut ws.order_keys, &mut ws.order);
+        if ws.order.iter().enumerate().all(|(k, &i)| k == i as usize) {
+            return;
+        }
+        self.particles.permute(&ws.order);
+        self.neighbours.invalidate();
+        self.pressure.kept_amg_mut().void();
+        ws.new_index.resize(ws.order.len(), 0);
+        for (k, &old) in ws.order.iter().enumerate() {
+            ws.new_index[old as usize] = k as u32;
+        }
+        self.solids.renumber(&ws.new_index);
+    }
+
+    /// Largest fluid speed and the storage index of the particle.
+    pub fn max_speed(&self) -> (f64, usize) {
+        phases::max_speed(&self.particles)
+    }
+
+    /// Courant check (fixed Δt) or Courant/diffusion-limited Δt (adaptive):
+    /// `timestep::StepControl`.
+    fn choose_next_dt(&mut self, s: &StepStats, fastest: usize) -> Result<()> {
+        let t = &self.params.time;
+        let control = StepControl { time: t, l0: self.params.l0 };
+        match control.next_dt(self.dt, s.dt, s.max_speed, s.courant, &self.particles.viscosity) {
+            Ok(dt) => {
+                self.dt = dt;
+                Ok(())
+            }
+            Err(CourantExceeded(courant)) => {
+                let p = &self.particles;
+                Err(Error::Courant {
+                    courant,
+                    limit: t.courant_max,
+                    max_speed: s.max_speed,
+                    particle: p.id[fastest],
+                    position: p.pos[fastest].0.to_vec(),
+                    time: self.time,
+                    step: self.step_count,
+                })
+            }
+        }
+    }
+
+    /// Number of stored neighbour pairs (memory and speed diagnostics).
+    pub fn neighbour_pairs(&self) -> usize {
+        self.neighbours.list.total()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{PpeParams, TimeParams};
+    use crate::particles::Kind;
+    use crate::scheme::Scheme;
+
+    /// Free particles (no walls) in a 1 m box, gravity along −y.
+    fn free_particles(pos: &[[f64; 2]], vel: &[[f64; 2]], escape_height: f64) -> Simulation<2> {
+        let n = pos.len();
+        let p = Particles {
+            pos: pos.iter().map(|&x| Vector(x)).collect(),
+            vel: vel.iter().map(|&v| Vector(v)).collect(),
+            kind: vec![Kind::Fluid; n],
+            density: vec![1000.0; n],
+            viscosity: vec![1e-6; n],
+            ..Default::default()
+        };
+        let params = Params {
+            l0: 0.01,
+            gravity: Vector([0.0, -9.81]),
+            scheme: Scheme::paper(),
+            ppe: PpeParams { preconditioner: crate::params::Preconditioner::Ic0, tolerance: 1e-8, max_iterations: 100, amg_rebuild_interval: 1 },
+            time: TimeParams { dt: 1e-3, adaptive: false, courant_max: 0.5, dt_min: 1e-6, dt_max: 1e-3 },
+            domain_min: Vector([0.0, 0.0]),
+            domain_max: Vector([1.0, 1.0]),
+            escape_height,
+            reorder_interval: 0,
+        };
+        Simulation::new(p, params).unwrap()
+    }
+
+    #[test]
+    fn advance_lands_on_the_end_time_with_even_steps() {
+        let mut s = free_particles(&[[0.5, 0.5]], &[[0.0, 0.0]], f64::INFINITY);
+        let mut dts = vec![];
+        let steps = s.advance(0.0105, None, None, |st| dts.push(st.dt)).unwrap();
+        assert_eq!(steps, 11);
+        assert!((s.time - 0.0105).abs() < 1e-15);
+        let (lo, hi) = dts.iter().fold((f64::MAX, 0.0f64), |(a, b), &d| (a.min(d), b.max(d)));
+        assert!(hi <= 1e-3 && lo > 0.9e-3, "steps between {lo} and {hi}");
+    }
+
+    #[test]
+    fn a_free_particle_falls_ballistically() {
+        // Alone, it is on the free surface (p = 0): only gravity acts, and
+        // symplectic Euler gives y = y0 − g dt² n(n+1)/2 exactly.
+        let mut s = free_particles(&[[0.5, 0.9]], &[[0.0, 0.0]], f64::INFINITY);
+        s.advance(0.1, None, None, |_| {}).unwrap();
+        let n = s.step_count as f64;
+        let expect = 0.9 - 9.81 * 1e-6 * n * (n + 1.0) / 2.0;
+        assert!((s.particles.pos[0][1] - expect).abs() < 1e-12);
+    }
+
+    #[test]
+    fn spray_above_the_walls_is_lost_and_a_particle_through_a_wall_is_an_error() {
+        // Flies out of the top above escape_height: removed, run goes on.
+        let mut s = free_particles(&[[0.5, 0.99]], &[[0.0, 20.0]], 0.8);
+        s.advance(0.01, None, None, |_| {}).unwrap();
+        assert_eq!(s.particles.kind[0], Kind::Lost);
+        s.advance(0.02, None, None, |_| {}).unwrap();
+        // Leaves through the side below escape_height: a failure naming it.
+        let mut s = free_particles(&[[0.99, 0.5]], &[[20.0, 0.0]], 0.8);
+        match s.advance(0.01, None, None, |_| {}) {
+            Err(Error::LeftDomain { particle: 0, .. }) => {}
+            other => panic!("expected LeftDomain, got {other:?}"),
+        }
+    }
+}
