@@ -23,7 +23,8 @@ PKG = Path(__file__).resolve().parents[1] / "python" / "demps"
 #: Bottom up. A module may import from its own layer (without a circle) and
 #: from the layers before it.
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("base", ("demps._version", "demps.native", "demps.progress")),
+    # core_keys: the core's key table, generated (demps.reference), imports nothing
+    ("base", ("demps._version", "demps.native", "demps.progress", "demps.core_keys")),
     ("declarations", ("demps.frameworks", "demps.params", "demps.case", "demps.geometry",
                       "demps.reference")),
     ("measures", ("demps.solid_metrics",)),
