@@ -1,7 +1,7 @@
 """`demps.DemSimulation`: a dry DEM case (case.framework = "dem") in the core.
 
 The particles of the case's blocks and lumps are DEM grains of diameter l0
-and mass rho l0^dim (per metre of depth in 2D, DESIGN §3); the tank's wall
+and mass rho l0^dim (per metre of depth in 2D, docs/physics.md Conventions); the tank's wall
 particles are fixed disks of diameter l0 when dem.wall_contacts is on
 (dummy layers play no part). The same run loop as MPS runs drives it
 (`demps.runner.run`): each time step of time.dt is dem.substeps DEM

@@ -108,7 +108,7 @@ class Param:
     type is one of: "float", "int", "bool", "str", "vector" (list of `dim`
     floats), "list[str]". `range` bounds numbers (each component of a
     vector); `choices` lists the allowed values of a str/int (or of each item
-    of a list[str]). `equation` cites what the value enters (DESIGN.md §3).
+    of a list[str]). `equation` cites what the value enters (docs/physics.md).
     """
 
     section: str
@@ -262,7 +262,7 @@ PARAMS: list[Param] = [
           doc="Preset that supplies the defaults of the other [scheme] keys."),
     _core_param("scheme", "re_number_density", "l0", range=Range(lo=1.0, lo_open=True),
           doc="Influence radius of the number density and the gradient, in units of l0.",
-          equation="w(r) = re/r - 1 (DESIGN §3.1)"),
+          equation="w(r) = re/r - 1 (paper eq. 13)"),
     _core_param("scheme", "re_laplacian", "l0", range=Range(lo=1.0, lo_open=True),
           doc="Influence radius of the Laplacian (viscosity, PPE), in units of l0.",
           equation="<lap phi>_i = 2d/(lambda n0) sum (phi_j - phi_i) w_ij"),

@@ -1,6 +1,6 @@
 """The run loop: advance the core from output time to output time.
 
-Python sees the particles once per output interval (DESIGN §4). Between
+Python sees the particles once per output interval (docs/architecture.md). Between
 output times it calls `advance(t_out, max_wall_seconds=0.5)` repeatedly so the
 progress bar refreshes about twice a second however slow a step is. A frame
 and a diagnostics row are written at every output time, t = start included,
