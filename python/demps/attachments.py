@@ -17,7 +17,7 @@ from .case import Case
 from .frameworks import Attachment
 from .geometry import KIND_SOLID, KIND_WALL, Particles
 
-__all__ = ["ATTACH", "attach_dem", "attach_rigid", "dem_materials", "dem_walls"]
+__all__ = ["ATTACH", "attach_dem", "attach_rigid", "dem_materials", "dem_params", "dem_walls"]
 
 
 def dem_materials(case: Case, first_grain_material: int) -> tuple[list[dict], int]:
@@ -42,6 +42,13 @@ def dem_walls(p: Particles, walls: np.ndarray, wall_material: int) -> dict[str, 
     }
 
 
+def dem_params(case: Case) -> dict[str, Any]:
+    """The [dem] sub-cycle's settings as the core's DEM takes them (the skin
+    in metres), for the dem-mps coupling and the dry DEM alike."""
+    return {"substeps": case.dem.substeps, "skin": case.dem.skin * case.l0,
+            "max_overlap": case.dem.max_overlap}
+
+
 def attach_dem(case: Case, p: Particles, core_sim: Any) -> int:
     """dem-mps: the DEM on the solid particles, sub-cycled over each MPS step
     (grains of the lump's spacing as diameter, mass rho l0^dim, bonded where
@@ -50,11 +57,9 @@ def attach_dem(case: Case, p: Particles, core_sim: Any) -> int:
     walls = (np.flatnonzero(p.kind == KIND_WALL) if case.dem.wall_contacts
              else np.array([], dtype=np.int64))
     materials, wall_mat = dem_materials(case, int(p.material[grains[0]]))
-    params = {"substeps": case.dem.substeps, "skin": case.dem.skin * case.l0,
-              "max_overlap": case.dem.max_overlap}
     return int(core_sim.attach_dem(grains.astype(np.uint32), 0.5 * p.diameter[grains],
                                    p.material[grains].astype(np.uint16),
-                                   dem_walls(p, walls, wall_mat), materials, params,
+                                   dem_walls(p, walls, wall_mat), materials, dem_params(case),
                                    case.dem.bond_tolerance))
 
 

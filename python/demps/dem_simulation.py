@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .attachments import dem_materials, dem_walls
+from .attachments import dem_materials, dem_params, dem_walls
 from .case import Case
 from .frameworks import Engine
 from .geometry import KIND_FLUID, KIND_WALL, Particles, build_particles
@@ -70,9 +70,7 @@ class DemSimulation(CoreRun):
         lo, hi = case.domain
         params = {
             "dt": case.time.dt,
-            "substeps": case.dem.substeps,
-            "skin": case.dem.skin * l0,
-            "max_overlap": case.dem.max_overlap,
+            **dem_params(case),
             "gravity": list(case.gravity),
             "domain_min": lo,
             "domain_max": hi,
