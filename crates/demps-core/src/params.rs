@@ -411,8 +411,8 @@ impl<const D: usize> Params<D> {
         Some(Self::KEYS.iter().filter(|k| k.default == DefaultFrom::Preset).map(|k| (k.name, p.get(k.name).expect("a key of the table"))).collect())
     }
 
-    /// `scheme` and placeholders (NaN, 0) that [`Params::from_values`]
-    /// replaces by the given values and the table's defaults.
+    /// `scheme`, and NaN or 0 in every other field: [`Params::from_values`]
+    /// sets every key of the table over them (given values, else defaults), so no run sees them.
     fn unset(scheme: Scheme) -> Self {
         Params {
             l0: f64::NAN,
