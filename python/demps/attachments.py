@@ -74,18 +74,18 @@ def attach_rigid(case: Case, p: Particles, core_sim: Any) -> int:
 
 def bodies_sealed_on_walls(case: Case, p: Particles) -> list[str]:
     """Warnings for rigid bodies lighter than the water that rest on a wall
-    with no water under them.
+    where no water reaches the contact.
 
-    The water pushes on a body only through the particles around it, and
-    demps has no model of the film of water under a body that rests on a
-    wall: with no water particle between the body's bottom row and the wall
-    below it, the water presses on the top and sides only, and the body is
-    held down however light it is (measured: Wu et al.'s 800 kg/m^3 block
-    stays on the floor; docs/validation.md, solids). Such a body is one
-    whose every bottom-row particle has a wall particle (with surface walls:
-    the tank's floor) within 1.5 l0 below it and no fluid particle in
-    between."""
+    A body resting on a wall is pressed from below by the film of water
+    under it, at the pressure of the water at the contact's edge
+    (docs/physics.md §16.3, `framework::contact_film`). With no water
+    particle within r_e of the contact (a body in a dry corner, or one that
+    fills the tank's width) the film has nothing to take its pressure from,
+    the wall seals the contact and the body stays down however light it is.
+    A body on a wall is one whose every bottom-row particle has a wall
+    particle (with surface walls: the tank's floor) within 1.5 l0 below it."""
     l0, up = case.l0, case.dim - 1
+    re = case.scheme["re_number_density"] * l0
     x = p.positions
     solid = p.kind == KIND_SOLID
     walls = x[p.kind == KIND_WALL]
@@ -101,24 +101,21 @@ def bodies_sealed_on_walls(case: Case, p: Particles) -> list[str]:
         body = x[mine]
         bottom = body[body[:, up] < body[:, up].min() + 0.5 * l0]
         lateral = [k for k in range(case.dim) if k != up]
-
-        def below(points: np.ndarray, row: np.ndarray) -> np.ndarray:
-            dz = row[:, None, up] - points[None, :, up]
-            dx = np.max(np.abs(row[:, None, lateral] - points[None, :, lateral]), axis=2)
-            return ((dz > 0) & (dz < 1.5 * l0) & (dx < 0.5 * l0)).any(axis=1)
-
         if case.tank.surface_walls:
             # the floor plane within 1.5 l0 under every bottom-row particle
             on_wall = bool((bottom[:, up] - case.tank.min[up] < 1.5 * l0).all())
         else:
-            on_wall = len(walls) > 0 and bool(below(walls, bottom).all())
-        if on_wall and not below(x[fluid], bottom).any():
+            dz = bottom[:, None, up] - walls[None, :, up]
+            dx = np.max(np.abs(bottom[:, None, lateral] - walls[None, :, lateral]), axis=2)
+            on_wall = len(walls) > 0 and bool(((dz > 0) & (dz < 1.5 * l0) & (dx < 0.5 * l0)).any(axis=1).all())
+        wet = fluid.any() and bool((np.linalg.norm(bottom[:, None, :] - x[fluid][None, :, :], axis=2) < re).any())
+        if on_wall and not wet:
             material = names[int(p.material[mine][0])]
             out.append(f"the rigid body of material '{material}' (shape {int(s)}, "
-                       f"{rho:g} kg/m^3, lighter than the water) rests on a wall with no water "
-                       f"under it: demps has no model of the water film under a body on a wall, "
-                       f"so the water presses only on its top and sides and it will not rise; "
-                       f"start it at least one l0 ({l0:g} m) above the wall to let water under it")
+                       f"{rho:g} kg/m^3, lighter than the water) rests on a wall and no water "
+                       f"reaches its contact within r_e = {re:g} m: the film under it has no water "
+                       f"to take its pressure from, so the wall seals the contact and it will not "
+                       f"rise; let water reach the edge of the contact or start it above the wall")
     return out
 
 

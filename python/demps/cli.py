@@ -345,10 +345,8 @@ def _cmd_validate(args) -> int:
             for build, sizes, kw in ((solids.falling_case, solids.FALLING_L0, [{}]),
                                      (solids.floating_case, solids.FLOATING_L0,
                                       [{"gap": 0}, {"gap": 1}])):
-                for fine, l0 in enumerate(sizes[:1] if args.coarse else sizes):
-                    # A block on the floor does not move (docs/physics.md
-                    # §16.3): its start is shown at the coarse size only.
-                    for k in [k for k in kw if not (fine and k.get("gap") == 0)]:
+                for l0 in sizes[:1] if args.coarse else sizes:
+                    for k in kw:
                         case, setup = build(l0, scheme, **k)
                         res = solids.measure(case, setup, threads=args.threads)
                         results.append(res)

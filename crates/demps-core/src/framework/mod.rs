@@ -15,6 +15,7 @@
 //! 1. [`SolidModel::before_explicit`] at r^n, u^n, before the viscous term;
 //! 2. [`SolidModel::add_acceleration`] after the viscous term, before u*, r*;
 //! 3. [`SolidModel::before_pressure`] at u*, r* with n* and the surface flags, before the source and matrix;
+//!    after the solve, [`SolidModel::given_pressures`] may give pressures of its own, and the PPE is solved again with them;
 //! 4. [`SolidModel::after_pressure`] with the new pressure, before the correction;
 //! 5. [`SolidModel::after_step`] after the correction and shifting, before the clock advances.
 //!
@@ -22,12 +23,14 @@
 //! storage ([`SolidModel::renumber`]) and saves and restores its own part of
 //! the state ([`SolidModel::save_state`], after every other part).
 
+pub mod contact_film;
 pub mod dem_mps;
 pub mod rigid;
 
 pub use dem_mps::DemCoupling;
 pub use rigid::{RigidBodies, RigidBody};
 
+use crate::boundary::SurfaceWalls;
 use crate::error::Result;
 use crate::neighbour::NeighbourList;
 use crate::params::Params;
@@ -50,6 +53,8 @@ pub struct StepView<'a, const D: usize> {
     pub start_pos: &'a [Vector<D>],
     pub start_vel: &'a [Vector<D>],
     pub params: &'a Params<D>,
+    /// Static walls as planes, or None (wall particles, or no walls).
+    pub walls: Option<&'a SurfaceWalls<D>>,
     /// n0, the number density of the initial lattice (weight eq. 13).
     pub n0: f64,
     /// Time at the start of the step, and the step's length [s].
@@ -85,6 +90,15 @@ pub trait SolidModel<const D: usize>: AsAny + Send + Sync {
     /// Hook 3, at u*, r*: before the PPE's source and matrix.
     fn before_pressure(&mut self, _s: &mut StepView<'_, D>) -> Result<()> {
         Ok(())
+    }
+
+    /// Between hooks 3 and 4, with the pressure of a first solve: the
+    /// pressures the model gives in advance (`fixed[i]`, NaN where the PPE
+    /// solves for it; `fixed` comes sized to the particles, all NaN). True
+    /// if it gave any: the PPE is then solved again with them as Dirichlet
+    /// values (rigid: the film under a body resting on a wall).
+    fn given_pressures(&mut self, _s: &StepView<'_, D>, _fixed: &mut [f64]) -> Result<bool> {
+        Ok(false)
     }
 
     /// Hook 4: the pressure is solved, the correction not yet applied.

@@ -15,6 +15,7 @@
 //! free body keeps its angular momentum exactly (in 3D I changes as the
 //! body turns).
 
+use super::contact_film::{give_film, FilmScratch};
 use super::{SolidModel, StepView};
 use crate::dem::kinematics::{moment, spin_cross, Spin};
 use crate::error::{input_err, Result};
@@ -261,6 +262,10 @@ pub struct RigidBodies<const D: usize> {
     pub bodies: Vec<RigidBody<D>>,
     /// The bodies' n* between hooks 3 and 4 (`before_pressure`), body by body.
     kept_n: Vec<f64>,
+    /// The film under a body resting on a wall (`contact_film`); off, the
+    /// wall seals the contact (kept for the tests that measure the film).
+    pub film: bool,
+    film_scratch: FilmScratch,
 }
 
 impl<const D: usize> RigidBodies<D> {
@@ -278,7 +283,7 @@ impl<const D: usize> RigidBodies<D> {
             }
         }
         let bodies = groups.into_iter().map(|g| RigidBody::new(g, p)).collect::<Result<Vec<_>>>()?;
-        Ok(RigidBodies { bodies, kept_n: vec![] })
+        Ok(RigidBodies { bodies, kept_n: vec![], film: true, film_scratch: FilmScratch::default() })
     }
 
 }
@@ -322,6 +327,17 @@ impl<const D: usize> SolidModel<D> for RigidBodies<D> {
             }
         }
         Ok(())
+    }
+
+    /// The film under a body resting on a wall (docs/physics.md §16.3).
+    fn given_pressures(&mut self, s: &StepView<'_, D>, fixed: &mut [f64]) -> Result<bool> {
+        let mut any = false;
+        if self.film {
+            for b in &self.bodies {
+                any |= give_film(s, &b.particles, fixed, &mut self.film_scratch);
+            }
+        }
+        Ok(any)
     }
 
     fn after_pressure(&mut self, s: &mut StepView<'_, D>) -> Result<()> {

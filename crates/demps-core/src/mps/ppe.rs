@@ -80,6 +80,17 @@ pub struct PpeInput<'a, const D: usize> {
     pub ghost: Option<SurfaceGhost>,
     /// Surface walls, or None (wall particles or no walls).
     pub wall: Option<WallNeumann<'a, D>>,
+    /// Pressures given in advance (a Dirichlet value per particle, NaN where
+    /// the pressure is an unknown), or None: a particle with a value is no
+    /// unknown, and its rows' neighbours carry a_ij p_j to their right-hand
+    /// side (the film under a body resting on a wall, docs/physics.md §16.3).
+    pub fixed: Option<&'a [f64]>,
+}
+
+/// The given pressure of particle i, if `fixed` gives one.
+#[inline]
+fn given(fixed: Option<&[f64]>, i: usize) -> Option<f64> {
+    fixed.map(|f| f[i]).filter(|x| !x.is_nan())
 }
 
 /// What the PPE reads of the surface walls: the wall terms at r*, u* and Δt.
@@ -107,7 +118,7 @@ impl PressureSystem {
         self.row_of.resize(n, NONE);
         self.particle_of.clear();
         for i in 0..n {
-            if inp.kind[i].has_pressure() && (inp.ghost.is_some() || !inp.free_surface[i]) {
+            if inp.kind[i].has_pressure() && (inp.ghost.is_some() || !inp.free_surface[i]) && given(inp.fixed, i).is_none() {
                 self.row_of[i] = self.particle_of.len() as u32;
                 self.particle_of.push(i as u32);
             } else {
@@ -201,18 +212,38 @@ impl PressureSystem {
             if let Some(wn) = &wall {
                 *b += wn.rhs(i);
             }
+            if inp.fixed.is_some() {
+                *b += given_neighbours(inp, i, &stencil);
+            }
         });
         self.x.resize(rows, 0.0);
         self.x.par_iter_mut().enumerate().for_each(|(r, x)| *x = previous_p[particle_of[r] as usize]);
     }
 
-    /// Scatter the solution back: unknowns get x, everything else p = 0.
-    pub fn scatter(&self, pressure: &mut [f64]) {
+    /// Scatter the solution back: unknowns get x, a given pressure its
+    /// value (`fixed` as assembled), everything else p = 0.
+    pub fn scatter(&self, pressure: &mut [f64], fixed: Option<&[f64]>) {
         let (row_of, x) = (&self.row_of, &self.x);
         pressure.par_iter_mut().enumerate().for_each(|(i, p)| {
-            *p = if row_of[i] != NONE { x[row_of[i] as usize] } else { 0.0 };
+            *p = if row_of[i] != NONE { x[row_of[i] as usize] } else { given(fixed, i).unwrap_or(0.0) };
         });
     }
+}
+
+/// Σ_j a_ij p_j over the neighbours of row i whose pressure is given: the
+/// known part of the row, moved to its right-hand side.
+fn given_neighbours<const D: usize>(inp: &PpeInput<D>, i: usize, stencil: &super::stencil::Stencil) -> f64 {
+    let mut b = 0.0;
+    for &j in inp.nl.of(i) {
+        let j = j as usize;
+        let Some(pj) = given(inp.fixed, j) else { continue };
+        let d2 = (inp.pos[j] - inp.pos[i]).norm_squared();
+        if !stencil.within(d2) || !inp.kind[j].has_pressure() {
+            continue;
+        }
+        b += inp.laplacian.pair(d2.sqrt()) / inp.pair_density.of(inp.density[i], inp.density[j]) * pj;
+    }
+    b
 }
 
 #[cfg(test)]
@@ -222,6 +253,54 @@ mod tests {
     use crate::mps::operators::number_density;
     use crate::mps::surface::flag_by_number_density;
     use crate::scheme::Laplacian;
+
+    #[test]
+    fn given_pressures_are_dirichlet_values_of_the_solve() {
+        // A 14 x 14 lattice whose outer three rings carry a linear field
+        // p = 300 + 2e4 x − 5e4 y as given pressures, the inside unknown
+        // with zero source: the standard Laplacian of a linear field is
+        // zero on the lattice, so the solve must return the field itself
+        // inside, and the scatter the given values outside.
+        let (l0, re) = (0.01, 0.031);
+        let side = 14;
+        let pos: Vec<Vector<2>> = (0..side * side).map(|k| Vector([(k % side) as f64 * l0, (k / side) as f64 * l0])).collect();
+        let n = pos.len();
+        let field = |x: &Vector<2>| 300.0 + 2e4 * x[0] - 5e4 * x[1];
+        let ring = |k: usize| {
+            let (a, b) = (k % side, k / side);
+            a.min(b).min(side - 1 - a).min(side - 1 - b) < 3
+        };
+        let fixed: Vec<f64> = (0..n).map(|k| if ring(k) { field(&pos[k]) } else { f64::NAN }).collect();
+        let kind = vec![Kind::Fluid; n];
+        let mut nl = NeighbourList::default();
+        nl.build(&pos, Vector([-0.1, -0.1]), Vector([0.3, 0.3]), re);
+        let r = LatticeReference::compute::<2>(l0, re);
+        let inp = PpeInput {
+            pos: &pos,
+            kind: &kind,
+            density: &vec![1000.0; n],
+            free_surface: &vec![false; n],
+            nl: &nl,
+            laplacian: LaplacianWeights { form: Laplacian::Standard, re, coeff: r.laplacian_coeff::<2>() },
+            pair_density: PairDensity::Arithmetic,
+            compressibility_diag: 0.0,
+            ghost: None,
+            wall: None,
+            fixed: Some(&fixed),
+        };
+        let mut sys = PressureSystem::default();
+        sys.assemble(&inp, &vec![0.0; n], |_| 0.0);
+        assert_eq!(sys.matrix.n, (0..n).filter(|&k| !ring(k)).count());
+        let mut jacobi = crate::linalg::Jacobi::default();
+        crate::linalg::Preconditioner::update(&mut jacobi, &sys.matrix);
+        let stats = crate::linalg::Pcg::default().solve(&sys.matrix, &sys.rhs, &mut sys.x, &jacobi, 1e-12, 1000);
+        assert!(stats.converged);
+        let mut p = vec![0.0; n];
+        sys.scatter(&mut p, Some(&fixed));
+        for k in 0..n {
+            assert!((p[k] - field(&pos[k])).abs() < 1e-8 * 300.0, "particle {k}: {} against {}", p[k], field(&pos[k]));
+        }
+    }
 
     #[test]
     fn a_coincident_pair_is_neither_counted_nor_written() {
@@ -248,6 +327,7 @@ mod tests {
             compressibility_diag: 0.0,
             ghost: None,
             wall: None,
+            fixed: None,
         };
         let mut sys = PressureSystem::default();
         sys.assemble(&inp, &vec![0.0; n], |_| 1.0);
@@ -294,6 +374,7 @@ mod tests {
             compressibility_diag: 0.0,
             ghost: Some(SurfaceGhost::compute::<2>(&laplacian, l0)),
             wall: None,
+            fixed: None,
         };
         let mut sys = PressureSystem::default();
         sys.assemble(&inp, &vec![0.0; n], |_| 1.0);

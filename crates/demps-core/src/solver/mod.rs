@@ -86,6 +86,8 @@ struct Workspace<const D: usize> {
     shift_dr: Vec<Vector<D>>,
     /// The surface walls' terms at r* (empty without surface walls).
     wall: Vec<WallTerms<D>>,
+    /// The pressures the solid model gives for a second solve (NaN: unknown).
+    given_p: Vec<f64>,
     /// Cluster labels and queue of the unanchored-cluster test (surface walls).
     cluster_label: Vec<u32>,
     cluster_queue: Vec<u32>,
@@ -148,8 +150,9 @@ enum Hook {
 }
 
 /// What the hooks of the solid model see (`framework::StepView`).
-fn view<'a, const D: usize>(particles: &'a mut Particles<D>, nl: &'a NeighbourCache<D>, start: &'a Start<D>, params: &'a Params<D>, n0: f64, time: f64, dt: f64) -> StepView<'a, D> {
-    StepView { particles, neighbours: &nl.list, start_pos: &start.pos, start_vel: &start.vel, params, n0, time, dt }
+#[allow(clippy::too_many_arguments)]
+fn view<'a, const D: usize>(particles: &'a mut Particles<D>, nl: &'a NeighbourCache<D>, start: &'a Start<D>, params: &'a Params<D>, walls: Option<&'a SurfaceWalls<D>>, n0: f64, time: f64, dt: f64) -> StepView<'a, D> {
+    StepView { particles, neighbours: &nl.list, start_pos: &start.pos, start_vel: &start.vel, params, walls, n0, time, dt }
 }
 
 impl<const D: usize> Simulation<D> {
@@ -385,7 +388,7 @@ impl<const D: usize> Simulation<D> {
     /// Run one hook of the solid model (`framework` module docs). On an
     /// error of hooks 1–4 the particles are put back at r^n, u^n.
     fn hook(&mut self, hook: Hook, dt: f64, sw: &mut Stopwatch) -> Result<()> {
-        let mut v = view(&mut self.particles, &self.neighbours, &self.ws.start, &self.params, self.reference.n0, self.time, dt);
+        let mut v = view(&mut self.particles, &self.neighbours, &self.ws.start, &self.params, self.walls.as_ref(), self.reference.n0, self.time, dt);
         let m = &mut self.solids;
         let r = match hook {
             Hook::BeforeExplicit => m.before_explicit(&mut v),
@@ -408,7 +411,7 @@ impl<const D: usize> Simulation<D> {
         ws.acc.resize(self.particles.len(), Vector::zero());
         phases::viscosity(&self.particles, &self.neighbours.list, k.re_l, k.lap_coeff, self.walls.as_ref(), &mut ws.acc);
         sw.lap(Phase::Operators);
-        let forces = self.solids.add_acceleration(&mut view(&mut self.particles, &self.neighbours, &ws.start, &self.params, self.reference.n0, self.time, dt), &mut ws.acc);
+        let forces = self.solids.add_acceleration(&mut view(&mut self.particles, &self.neighbours, &ws.start, &self.params, self.walls.as_ref(), self.reference.n0, self.time, dt), &mut ws.acc);
         sw.lap(Phase::Solids);
         forces?;
         phases::predict(&mut self.particles, &ws.acc, self.params.gravity, dt);
@@ -438,11 +441,44 @@ impl<const D: usize> Simulation<D> {
 
     /// 4. Solve pressure: source and matrix at r*, preconditioner, PCG and
     /// its fallback (`pressure::PressureSolver`); the solution scattered to
-    /// the particles, clamped at 0 where the scheme asks. A failed solve
-    /// undoes the step.
+    /// the particles. If the solid model then gives pressures of its own
+    /// (`SolidModel::given_pressures`), the system is solved again with
+    /// them as Dirichlet values. Last, the clamp at 0 where the scheme asks.
+    /// A failed solve or hook undoes the step.
     fn solve_pressure(&mut self, k: &Constants, dt: f64, sw: &mut Stopwatch) -> Result<Solved> {
+        let mut solved = self.solve_pressure_with(k, dt, None, sw)?;
+        let mut given = std::mem::take(&mut self.ws.given_p);
+        given.clear();
+        given.resize(self.particles.len(), f64::NAN);
+        let v = view(&mut self.particles, &self.neighbours, &self.ws.start, &self.params, self.walls.as_ref(), self.reference.n0, self.time, dt);
+        let any = self.solids.given_pressures(&v, &mut given);
+        sw.lap(Phase::Solids);
+        let again = match any {
+            Ok(true) => Some(self.solve_pressure_with(k, dt, Some(&given), sw)),
+            Ok(false) => None,
+            Err(e) => {
+                self.undo();
+                Some(Err(e))
+            }
+        };
+        self.ws.given_p = given;
+        if let Some(again) = again {
+            let first = solved.stats.iterations;
+            solved = again?;
+            solved.stats.iterations += first;
+        }
+        if self.params.scheme.clamp_negative_pressure {
+            self.particles.pressure.par_iter_mut().for_each(|x| *x = x.max(0.0));
+        }
+        sw.lap(Phase::Operators);
+        Ok(solved)
+    }
+
+    /// One solve of the PPE with `fixed` pressures given (or none), the
+    /// solution scattered to the particles.
+    fn solve_pressure_with(&mut self, k: &Constants, dt: f64, fixed: Option<&[f64]>, sw: &mut Stopwatch) -> Result<Solved> {
         let wall = self.walls.as_ref().map(|_| &self.ws.wall[..]);
-        let input = PressureInput { nl: &self.neighbours.list, scheme: &self.params.scheme, laplacian: self.laplacian, ghost: self.ghost, n0: k.n0, re_n: k.re_n, dt, wall };
+        let input = PressureInput { nl: &self.neighbours.list, scheme: &self.params.scheme, laplacian: self.laplacian, ghost: self.ghost, n0: k.n0, re_n: k.re_n, dt, wall, fixed };
         self.pressure.assemble(&self.particles, &input, &mut self.ws.dn_dt);
         sw.lap(Phase::PpeAssembly);
         self.pressure.precondition(&self.params.ppe, D);
@@ -460,12 +496,7 @@ impl<const D: usize> Simulation<D> {
             }
         };
         sw.lap(Phase::PpeSolve);
-        let p = &mut self.particles;
-        self.pressure.scatter(&mut p.pressure);
-        if self.params.scheme.clamp_negative_pressure {
-            p.pressure.par_iter_mut().for_each(|x| *x = x.max(0.0));
-        }
-        sw.lap(Phase::Operators);
+        self.pressure.scatter(&mut self.particles.pressure, fixed);
         Ok(solved)
     }
 

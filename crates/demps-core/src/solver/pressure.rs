@@ -72,6 +72,8 @@ pub(crate) struct PressureInput<'a, const D: usize> {
     pub dt: f64,
     /// The surface walls' terms at r* (None: wall particles or no walls).
     pub wall: Option<&'a [WallTerms<D>]>,
+    /// Pressures given in advance (NaN: unknown), or None (`PpeInput::fixed`).
+    pub fixed: Option<&'a [f64]>,
 }
 
 impl PressureSolver {
@@ -92,6 +94,7 @@ impl PressureSolver {
             compressibility_diag: scheme.compressibility / (t * t),
             ghost: c.ghost.map(|g| g.ppe),
             wall: c.wall.map(|terms| WallNeumann { terms, vel: &p.vel, dt }),
+            fixed: c.fixed,
         };
         let nstar = &p.number_density;
         let gamma = scheme.source_relaxation;
@@ -168,8 +171,8 @@ impl PressureSolver {
 
     /// The solution as particle pressures (zero where a particle is no
     /// unknown).
-    pub(crate) fn scatter(&self, pressure: &mut [f64]) {
-        self.system.scatter(pressure);
+    pub(crate) fn scatter(&self, pressure: &mut [f64], fixed: Option<&[f64]>) {
+        self.system.scatter(pressure, fixed);
     }
 
     /// The kept AMG hierarchy (saved with the state).

@@ -1,0 +1,145 @@
+//! The film under a body that rests on a wall (docs/physics.md §16.3).
+//!
+//! A rigid body is solved in the PPE as a fluid of its own density. Where
+//! it touches a wall, no water lies between them, so the pressure on the
+//! body's face there is the body's own hydrostatic pressure, ρ_body g h
+//! below its top, not the water's: a light body resting on the floor is
+//! held down by a seal (Wu et al. 2014's floating block stays on the
+//! floor). A real contact is not watertight: water seeps into the gap and
+//! presses with the water's pressure. The contact is taken as a thin film
+//! in equilibrium with the water at its edge:
+//!
+//!   p_film(x) = P + ρ̄ g·x,   P = ⟨p_j − ρ_j g·x_j⟩,   ρ̄ = ⟨ρ_j⟩,
+//!
+//! averaged over the fluid particles j within r_e of the body's contact
+//! particles (those closer to a wall than one particle spacing of water
+//! could fill). The film only acts where it pushes harder than the sealed
+//! solution: a contact particle with p_i < p_film(x_i) after a first solve
+//! gets p_film as a Dirichlet value, and so do the wall particles it
+//! touches (left to the PPE, a wall row sees the gap open as a deficit of
+//! number density, whose suction held the body down); the PPE is then
+//! solved again. Where the
+//! body presses on the wall (p_i ≥ p_film, a heavy body at rest), the
+//! sealed pressure carries the load, as a contact force does: the wall
+//! pushes, it never holds.
+
+use super::StepView;
+use crate::boundary::SurfaceWalls;
+use crate::neighbour::NeighbourList;
+use crate::particles::{Kind, Particles, NO_BODY};
+use crate::vector::Vector;
+
+/// A body particle closer to a wall particle than this (× l0) touches it:
+/// on the lattice a resting body's lowest row is 1 l0 from the wall's
+/// particles, and one layer of water under it puts it at 2 l0. The film
+/// holds until a row of water fits into the gap: a contact that ended at
+/// 1.5 l0 left a gap no water particle could fill, whose void then held
+/// the body down (measured: Wu's block rose 2 mm and stopped).
+const CONTACT_PARTICLE_WALL: f64 = 1.95;
+/// The same for a surface wall (× l0 from the plane): a resting row sits
+/// at l0/2, one layer of water higher at 3 l0/2.
+const CONTACT_SURFACE_WALL: f64 = 1.45;
+
+/// Whether particle i touches a wall (particle walls through the list,
+/// surface walls by their planes).
+pub fn touches_wall<const D: usize>(p: &Particles<D>, nl: &NeighbourList<D>, walls: Option<&SurfaceWalls<D>>, l0: f64, i: usize) -> bool {
+    if let Some(w) = walls {
+        let mut near = false;
+        w.for_each_near(&p.pos[i], CONTACT_SURFACE_WALL * l0, |_, _| near = true);
+        if near {
+            return true;
+        }
+    }
+    let r2 = (CONTACT_PARTICLE_WALL * l0).powi(2);
+    nl.of(i).iter().any(|&j| p.kind[j as usize] == Kind::Wall && (p.pos[j as usize] - p.pos[i]).norm_squared() < r2)
+}
+
+/// The film of one contact: p_film(x) = `offset` + `density` g·x.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Film {
+    pub offset: f64,
+    pub density: f64,
+}
+
+impl Film {
+    /// The film of the water within `re` of the contact particles, or None
+    /// if no water reaches the contact (a dry contact stays sealed).
+    /// `seen` is scratch sized to the particles, all false, and left so.
+    pub fn at_edge<const D: usize>(p: &Particles<D>, nl: &NeighbourList<D>, contact: &[usize], re: f64, g: Vector<D>, seen: &mut [bool], water: &mut Vec<u32>) -> Option<Film> {
+        water.clear();
+        let re2 = re * re;
+        for &i in contact {
+            for &j in nl.of(i) {
+                let ju = j as usize;
+                if !seen[ju] && p.kind[ju] == Kind::Fluid && p.body.get(ju).is_none_or(|&b| b == NO_BODY) && (p.pos[ju] - p.pos[i]).norm_squared() < re2 {
+                    seen[ju] = true;
+                    water.push(j);
+                }
+            }
+        }
+        if water.is_empty() {
+            return None;
+        }
+        let (mut offset, mut density) = (0.0, 0.0);
+        for &j in water.iter() {
+            let j = j as usize;
+            offset += p.pressure[j] - p.density[j] * g.dot(&p.pos[j]);
+            density += p.density[j];
+            seen[j] = false;
+        }
+        let n = water.len() as f64;
+        Some(Film { offset: offset / n, density: density / n })
+    }
+
+    pub fn pressure<const D: usize>(&self, g: Vector<D>, x: &Vector<D>) -> f64 {
+        self.offset + self.density * g.dot(x)
+    }
+}
+
+/// Scratch of the film, kept so that a step allocates nothing.
+#[derive(Clone, Debug, Default)]
+pub struct FilmScratch {
+    contact: Vec<usize>,
+    water: Vec<u32>,
+    seen: Vec<bool>,
+}
+
+/// Give p_film to the contact particles of the body made of `particles`
+/// where the first solve left them below it; true if any.
+pub fn give_film<const D: usize>(s: &StepView<'_, D>, particles: &[u32], fixed: &mut [f64], k: &mut FilmScratch) -> bool {
+    let p = &*s.particles;
+    let (l0, g) = (s.params.l0, s.params.gravity);
+    k.contact.clear();
+    k.contact.extend(particles.iter().map(|&i| i as usize).filter(|&i| touches_wall(p, s.neighbours, s.walls, l0, i)));
+    if k.contact.is_empty() {
+        return false;
+    }
+    k.seen.resize(p.len(), false);
+    let re = s.params.scheme.re_number_density * l0;
+    let Some(film) = Film::at_edge(p, s.neighbours, &k.contact, re, g, &mut k.seen, &mut k.water) else {
+        return false;
+    };
+    let mut any = false;
+    for &i in &k.contact {
+        let pf = film.pressure(g, &p.pos[i]);
+        if p.pressure[i] < pf {
+            fixed[i] = pf;
+            any = true;
+        }
+    }
+    // The wall particles under the film: the film's water is theirs too (a
+    // wall row left to the PPE sees the gap open as a deficit of number
+    // density, and its suction would hold the body down).
+    if any {
+        let r2 = (CONTACT_PARTICLE_WALL * l0).powi(2);
+        for &i in &k.contact {
+            for &j in s.neighbours.of(i) {
+                let j = j as usize;
+                if p.kind[j] == Kind::Wall && fixed[j].is_nan() && (p.pos[j] - p.pos[i]).norm_squared() < r2 {
+                    fixed[j] = film.pressure(g, &p.pos[j]);
+                }
+            }
+        }
+    }
+    any
+}
