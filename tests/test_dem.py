@@ -112,14 +112,46 @@ def test_free_fall_of_a_bonded_lump_keeps_its_shape():
     assert sim.diagnostics()["bonds"] == 90
 
 
-def test_stability_warning_names_the_dashpot_limit():
+def test_a_sub_step_over_the_dashpot_limit_is_refused_with_the_fix():
     import demps
 
     d = copy.deepcopy(DEM)
-    d["dem"] = {"substeps": 20}  # delta t = 2.5e-6 s > 2 m/(Z eta_n) = 8.8e-7 s
-    sim = demps.DemSimulation.from_case(Case.from_dict(d, source=SRC))
-    (w,) = sim.warnings()
-    assert "dashpot" in w and "Z = 6" in w and "by 2.83x" in w and "57 sub-steps" in w
+    # delta t = 5e-5/20 = 2.5e-6 s > 2 m/(Z eta_n) = 2 x 0.265/(6 x 1e5) = 8.83e-7 s
+    d["dem"] = {"substeps": 20}
+    with pytest.raises(CaseError) as e:
+        demps.DemSimulation.from_case(Case.from_dict(d, source=SRC))
+    msg = str(e.value)
+    assert msg.startswith(f"{SRC}: time.dt = 5e-05: with dem.substeps = 20"), msg
+    assert "dashpot limit 2 m/(Z eta_n) = 8.83e-07 s" in msg and "Z = 6" in msg
+    assert "materials.mud" in msg
+    # 8.83e-7 x 20 = 1.767e-5 rounded down; 20 x 2.5e-6/8.83e-7 = 56.6 -> 57
+    assert "use time.dt <= 1.76e-05 s or dem.substeps >= 57" in msg
+    # Either fix passes the check.
+    d["dem"] = {"substeps": 57}
+    demps.DemSimulation.from_case(Case.from_dict(d, source=SRC))
+    d["dem"] = {"substeps": 20}
+    d["time"] = {"end": 0.02, "dt": 1.76e-5}
+    demps.DemSimulation.from_case(Case.from_dict(d, source=SRC))
+
+
+def test_the_paper_constants_at_the_soft_mud_step_are_refused_before_anything_runs(tmp_path):
+    # cases/mud_drop.toml with its four softer constants deleted (the
+    # paper's: k_n = 1e6 N/m, eta_n = 1e5 N s/m) keeps dt = 2.5e-4 s with 100
+    # sub-steps: 2.5e-6 s against the dashpot limit 8.83e-7 s. This used to be
+    # a warning that --quiet hid, then a Courant failure at step 1.
+    text = Path("cases/mud_drop.toml").read_text()
+    for k in ("normal_stiffness", "shear_stiffness", "normal_damping", "shear_damping"):
+        text = "\n".join(line for line in text.splitlines() if not line.startswith(k))
+    case = tmp_path / "paper_mud.toml"
+    case.write_text(text)
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "demps", "run", str(case), "--out", str(out),
+                        "--quiet"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert line.startswith(f"demps: error: {case}: time.dt = 0.00025: with dem.substeps = 100")
+    assert "use time.dt <= 8.83e-05 s or dem.substeps >= 284" in line
+    assert not out.exists()
 
 
 def test_lump_drop_run_writes_contacts_and_broken_bonds(tmp_path):

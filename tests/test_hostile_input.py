@@ -142,7 +142,10 @@ def tuned_case(draw):
     return base_name, d
 
 
-def _run_a_few_steps(case: Case, out: Path) -> None:
+def _run_a_few_steps(case: Case, out: Path) -> bool:
+    """Run a few steps; False if the case was refused when its run was set
+    up (a DEM sub-step over its explicit limit: the limit needs the built
+    grains), which must leave nothing written."""
     from demps import open_simulation
     from demps.native import is_simulation_error
 
@@ -150,14 +153,17 @@ def _run_a_few_steps(case: Case, out: Path) -> None:
     case = case.with_overrides(end=end, directory=str(out))
     try:
         sim = open_simulation(case)
-    except CaseError:
-        return
+    except CaseError as e:
+        msg = str(e)
+        assert msg.startswith(case.source) and "\n" not in msg.strip(), msg
+        return False
     if sim.num_particles > MAX_PARTICLES:
-        return
+        return True
     try:
         sim.run(quiet=True)
     except Exception as e:  # noqa: BLE001 - a failed run is fine, a crash is not
         assert is_simulation_error(e), f"{type(e).__name__}: {e}"
+    return True
 
 
 @settings(max_examples=400, deadline=20_000, derandomize=True,
@@ -176,7 +182,6 @@ def test_a_mutated_case_is_a_clean_error_or_a_valid_run(tmp_path_factory, mutate
     if case.estimated_particles > MAX_PARTICLES:
         event("valid, too large to run here")
         return
-    event("valid: ran")
     # The run goes where the case says (relative to the working directory),
     # unless that is outside this test's directory.
     out = Path(case.output.directory)
@@ -185,11 +190,16 @@ def test_a_mutated_case_is_a_clean_error_or_a_valid_run(tmp_path_factory, mutate
     old = Path.cwd()
     try:
         os.chdir(tmp)
-        _run_a_few_steps(case, out)
+        ran = _run_a_few_steps(case, out)
     finally:
         os.chdir(old)
-    out = tmp / out
     written = {p for p in tmp.rglob("*")}
+    if not ran:
+        event("refused when its run was set up")
+        assert not written, sorted(written)
+        return
+    event("valid: ran")
+    out = tmp / out
     assert written and all(p == out or out in p.parents or p in out.parents
                            for p in written), sorted(written)
 

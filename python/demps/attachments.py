@@ -13,12 +13,12 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .case import Case
+from .case import Case, CaseError, round_down
 from .frameworks import Attachment
 from .geometry import KIND_FLUID, KIND_SOLID, KIND_WALL, Particles
 
 __all__ = ["ATTACH", "attach_dem", "attach_rigid", "dem_materials", "dem_params", "dem_walls",
-           "bodies_sealed_on_walls"]
+           "bodies_sealed_on_walls", "dem_outer_step", "refuse_unstable_dem"]
 
 
 def dem_materials(case: Case, first_grain_material: int) -> tuple[list[dict], int]:
@@ -48,6 +48,40 @@ def dem_params(case: Case) -> dict[str, Any]:
     in metres), for the dem-mps coupling and the dry DEM alike."""
     return {"substeps": case.dem.substeps, "skin": case.dem.skin * case.l0,
             "max_overlap": case.dem.max_overlap}
+
+
+def dem_outer_step(case: Case) -> tuple[str, float]:
+    """The key and value of the longest step the DEM is sub-cycled over:
+    time.dt_max with adaptive steps, else time.dt."""
+    t = case.time
+    return ("time.dt_max", t.dt_max) if t.adaptive else ("time.dt", t.dt)
+
+
+def refuse_unstable_dem(case: Case, core_sim: Any) -> None:
+    """Refuse a DEM sub-step above an explicit stability limit
+    (docs/physics.md §15: the spring 2 sqrt(m/k_n), the dashpot
+    2 m/(Z eta_n), Z the largest coordination number at the start).
+
+    Above either limit the contact forces grow every sub-step: the grains
+    fly apart at step 1 and the run stops on an overlap or the Courant
+    number, far from the cause. The core measures the limits on the built
+    grains (it knows Z); the message names the keys that fix it, with the
+    largest stable step and the fewest sub-steps."""
+    key, dt = dem_outer_step(case)
+    limits = core_sim.stability_limits(dt)
+    if not limits:
+        return
+    w = min(limits, key=lambda x: x["limit_dt"])  # the tighter one decides
+    n = int(w["substeps"])
+    grains = sorted({s.material for s in (*case.blocks, *case.lumps) if case.is_solid(s.material)})
+    constants = ", ".join(f"materials.{m}" for m in grains)
+    expr, _, values = w["formula"].partition(" with ")
+    raise CaseError(case.source, key, dt,
+                    f"with dem.substeps = {n} the DEM sub-step {w['dt']:.3g} s breaks the "
+                    f"explicit {w['limit']} limit {expr} = {w['limit_dt']:.3g} s ({values}; "
+                    f"contact constants of {constants}); use {key} <= "
+                    f"{round_down(w['limit_dt'] * n)} s or dem.substeps >= "
+                    f"{int(w['substeps_needed'])}, or softer contacts")
 
 
 def attach_dem(case: Case, p: Particles, core_sim: Any) -> int:

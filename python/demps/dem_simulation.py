@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .attachments import dem_materials, dem_params, dem_walls
+from .attachments import dem_materials, dem_params, dem_walls, refuse_unstable_dem
 from .case import Case
 from .frameworks import Engine
 from .geometry import KIND_FLUID, KIND_WALL, Particles, build_particles
@@ -82,6 +82,7 @@ class DemSimulation(CoreRun):
             p.material[grains].astype(np.uint16), grains.astype(np.uint32), wall_arg, [],
             materials, params)
         bonds = sim.bond_touching(case.dem.bond_tolerance)
+        refuse_unstable_dem(case, sim)  # with the bonds made: Z counts them
         return cls(case, p, sim, grains, walls, bonds)
 
     # -- state --
@@ -90,8 +91,8 @@ class DemSimulation(CoreRun):
         return int(self.core.num_grains)
 
     def warnings(self) -> list[str]:
-        """The explicit stability limits the DEM sub-step exceeds."""
-        return list(self.core.stability_warnings())
+        """None: a sub-step above its explicit limit is refused by `from_case`."""
+        return []
 
     def advance(self, t_end: float, max_wall_seconds: float | None = None,
                 max_steps: int | None = None) -> dict:

@@ -72,7 +72,7 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
 
     end: default the case's time.end; out_dir: default output.directory.
     progress: bar on a terminal (lines otherwise); False: lines; quiet: no
-    output on the console at all. resume: the demps.checkpoint.Checkpoint
+    progress and no summary (warnings still go to stderr). resume: the demps.checkpoint.Checkpoint
     that `sim` was restored from; the output directory's files then continue
     from its time. Checkpoints are written as [checkpoint] asks, at the end,
     on Ctrl-C (KeyboardInterrupt propagates) and on a failure, which also
@@ -90,9 +90,8 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
                     resume_at=None if resume is None else t0)
     (out.dir / FAILURE_JSON).unlink(missing_ok=True)
     warnings = sim.warnings()
-    if not quiet:
-        for w in warnings:
-            print(f"demps: warning: {w}", file=sys.stderr, flush=True)
+    for w in warnings:  # also with quiet: a caveat about the results, not progress
+        print(f"demps: warning: {w}", file=sys.stderr, flush=True)
     source, copy = Path(case.source), out.dir / "case.toml"
     if resume is None and source.is_file() and not (copy.exists() and copy.samefile(source)):
         shutil.copyfile(source, copy)

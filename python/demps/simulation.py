@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .attachments import ATTACH, bodies_sealed_on_walls
+from .attachments import ATTACH, bodies_sealed_on_walls, refuse_unstable_dem
 from .case import Case, load_case
 from .frameworks import Attachment
 from .geometry import (KIND_DUMMY, KIND_FLUID, KIND_LOST, KIND_SOLID, KIND_WALL, Particles,
@@ -134,7 +134,8 @@ class CoreRun(ABC):
 
     @abstractmethod
     def warnings(self) -> list[str]:
-        """The explicit stability limits the run exceeds (the run loop says them)."""
+        """What the run loop says on stderr before the first step (model caveats
+        that do not stop the run)."""
 
     #: Attributes of the Python side that a checkpoint keeps (counters that
     #: the output continues).
@@ -207,6 +208,8 @@ class Simulation(CoreRun):
         attach = ATTACH.get(case.framework_spec.attachment)
         if attach is not None:
             out.initial_bonds = attach(case, p, sim)
+        if out.has_contacts:
+            refuse_unstable_dem(case, sim)
         if case.probes:
             sim.set_probes([probe.core(case) for probe in case.probes])
             out.probe_columns = ("time", *(probe.name for probe in case.probes))
@@ -227,12 +230,12 @@ class Simulation(CoreRun):
 
     # -- the solid framework --
     def warnings(self) -> list[str]:
-        """The explicit stability limits the DEM sub-step exceeds (dem-mps),
-        and rigid bodies that the water cannot lift (`bodies_sealed_on_walls`)."""
-        out = list(self.core.stability_warnings()) if self.has_contacts else []
+        """Rigid bodies that the water cannot lift (`bodies_sealed_on_walls`).
+        A DEM sub-step above its explicit limit is not a warning: `from_case`
+        refuses it (`refuse_unstable_dem`)."""
         if self.case.framework_spec.attachment is Attachment.RIGID:
-            out += bodies_sealed_on_walls(self.case, self.particles)
-        return out
+            return bodies_sealed_on_walls(self.case, self.particles)
+        return []
 
     def solid_metrics(self) -> dict:
         """The solid metrics of `demps.solid_metrics` now."""

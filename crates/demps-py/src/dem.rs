@@ -172,9 +172,10 @@ impl DemSimulation {
         on_dim!(&mut self.inner, s => s.bond_touching(tolerance))
     }
 
-    /// The explicit limits the sub-step exceeds, one message each.
-    fn stability_warnings(&self) -> Vec<String> {
-        on_dim!(&self.inner, s => warning_messages(s, self.dt))
+    /// The explicit limits that the sub-step of an outer step `outer_dt`
+    /// exceeds, one dict each (`stability_dicts`).
+    fn stability_limits<'py>(&self, py: Python<'py>, outer_dt: f64) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        on_dim!(&self.inner, s => stability_dicts(py, s, outer_dt))
     }
 
     #[getter]
@@ -313,7 +314,22 @@ pub(crate) fn broken_dict<'py, const D: usize>(py: Python<'py>, s: &mut Dem<D>) 
     Ok(d)
 }
 
-/// The stability warnings of a DEM whose outer step is `outer_dt`.
-pub(crate) fn warning_messages<const D: usize>(s: &Dem<D>, outer_dt: f64) -> Vec<String> {
-    s.stability_warnings(outer_dt / s.params.substeps as f64).into_iter().map(|w| w.message).collect()
+/// The explicit limits that the sub-step of a DEM whose outer step is
+/// `outer_dt` exceeds: limit ("spring" or "dashpot"), limit_dt and dt (the
+/// sub-step's), formula, substeps (now), substeps_needed, message.
+pub(crate) fn stability_dicts<'py, const D: usize>(py: Python<'py>, s: &Dem<D>, outer_dt: f64) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    s.stability_warnings(outer_dt / s.params.substeps as f64)
+        .into_iter()
+        .map(|w| {
+            let d = PyDict::new(py);
+            d.set_item("limit", w.limit)?;
+            d.set_item("limit_dt", w.limit_dt)?;
+            d.set_item("dt", w.dt)?;
+            d.set_item("formula", w.formula)?;
+            d.set_item("substeps", s.params.substeps)?;
+            d.set_item("substeps_needed", w.substeps_needed)?;
+            d.set_item("message", w.message)?;
+            Ok(d)
+        })
+        .collect()
 }

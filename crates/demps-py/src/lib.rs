@@ -454,9 +454,10 @@ impl Simulation {
     fn dem_spin<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         on_dim!(&self.inner, s => Ok(dem::array2(py, coupling(s)?.dem.grains.spin.iter().copied())))
     }
-    /// The explicit limits the DEM sub-step exceeds, one message each.
-    fn stability_warnings(&self) -> PyResult<Vec<String>> {
-        on_dim!(&self.inner, s => Ok(dem::warning_messages(&coupling(s)?.dem, s.dt)))
+    /// The explicit limits that the DEM sub-step of an MPS step `outer_dt`
+    /// exceeds, one dict each (`dem::stability_dicts`).
+    fn stability_limits<'py>(&self, py: Python<'py>, outer_dt: f64) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        on_dim!(&self.inner, s => dem::stability_dicts(py, &coupling(s)?.dem, outer_dt))
     }
     /// Each rigid body: centroid, velocity, spin (3), orientation quaternion (w, x, y, z).
     fn rigid_bodies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {

@@ -107,6 +107,10 @@ pub struct StabilityWarning {
     pub limit: &'static str,
     pub limit_dt: f64,
     pub dt: f64,
+    /// The limit's formula with its values, e.g. "2 m/(Z eta_n) with m = ...".
+    pub formula: String,
+    /// The fewest sub-steps per outer step that meet the limit.
+    pub substeps_needed: u64,
     pub message: String,
 }
 
@@ -498,6 +502,8 @@ impl<const D: usize> Dem<D> {
                     limit_dt,
                     dt,
                     message: format!("DEM sub-step {dt:.3e} s exceeds the explicit {limit} limit {what} = {limit_dt:.3e} s by {:.2}x; use at least {need} sub-steps per step", dt / limit_dt),
+                    formula: what,
+                    substeps_needed: need as u64,
                 });
             }
         }
