@@ -338,12 +338,13 @@ def test_courant_limit():
     assert "time.dt = 0.003: breaks the Courant limit" in msg
     assert "time.courant_max = 0.2" in msg and "u_ref" in msg
     assert "largest allowed dt is 0.00201 s" in msg
-    ok = Case.from_dict(case_with(time__dt=0.00201))
+    ok = Case.from_dict(case_with(time__dt=0.00201, output__interval=0.01))
     assert ok.time.dt <= ok.max_stable_dt
 
 
 def test_courant_limit_waived_when_adaptive():
-    c = Case.from_dict(case_with(time={"end": 0.1, "dt": 3e-3, "adaptive": True}))
+    c = Case.from_dict(case_with(time={"end": 0.1, "dt": 3e-3, "adaptive": True},
+                                 output__interval=0.01))
     assert c.time.adaptive and c.time.dt_max == 3e-3
 
 

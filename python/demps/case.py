@@ -30,8 +30,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import core_keys
 from . import frameworks as F
+from . import geometry as G
 from . import params as P
 
 if sys.version_info >= (3, 11):
@@ -39,7 +42,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["CaseError", "Case", "Material", "Tank", "Block", "TimeSettings",
+__all__ = ["CaseError", "round_down", "Case", "Material", "Tank", "Block", "TimeSettings",
            "OutputSettings", "Probe", "load_case"]
 
 _MISSING = object()
@@ -53,6 +56,8 @@ BYTES_PER_PARTICLE = 3000
 #: make a run that never ends or a frame list that fills the memory.
 MAX_FRAMES = 1e6
 MAX_STEPS = 1e10
+#: The largest integer a case file may hold (TOML's and the core's 64 bits).
+MAX_INT = 2**63 - 1
 
 
 def _physical_memory() -> int | None:
@@ -298,6 +303,14 @@ class Case:
         return int(math.ceil(n_all + 0.16 * n_in))
 
     @property
+    def estimated_interior_particles(self) -> int:
+        """The part of `estimated_particles` inside the tank (no layers)."""
+        n_in = 1.0
+        for a in range(self.dim):
+            n_in *= (self.tank.max[a] - self.tank.min[a]) / self.l0
+        return int(math.ceil(1.16 * n_in))
+
+    @property
     def material_names(self) -> list[str]:
         return list(self.materials)
 
@@ -486,6 +499,8 @@ class _Loader:
     def integer(self, p: P.Param, v: Any, key: str) -> int:
         if isinstance(v, bool) or not isinstance(v, int):
             raise self.error(key, v, f"must be an integer, not {_tname(v)}")
+        if not -MAX_INT <= v <= MAX_INT:  # TOML integers are 64-bit; the core's too
+            raise self.error(key, v, f"is beyond the 64-bit integers (at most {MAX_INT})")
         if p.choices is not None and v not in p.choices:
             raise self.error(key, v, f"must be one of {_choices(p.choices)}")
         self.check_range(p, v, v, key)
@@ -611,7 +626,7 @@ class _Loader:
                                  + _did_you_mean(k, _GEOMETRY_KEYS, "geometry."))
         tank = self.tank(geometry, l0, scheme)
         blocks = self.blocks(geometry, l0, tank, materials)
-        lumps = self.lumps(geometry, l0, tank, materials)
+        lumps = self.lumps(geometry, l0, tank, materials, blocks)
         if not blocks and not lumps:
             raise self.error("geometry.block", problem="add at least one [[geometry.block]]"
                              " or [[geometry.lump]]")
@@ -637,7 +652,21 @@ class _Loader:
         self.size(case)
         if not spec.dry:
             self.courant(case)
+        self.interval_against_dt(output.interval, "interval" in out, time)
         return case
+
+    def interval_against_dt(self, interval: float, given: bool, t: TimeSettings) -> None:
+        """Refuse an output interval shorter than the step: the core ends a
+        step at every output time, so each step would be one interval long,
+        a smaller time step than the case asks for, and nothing would say so."""
+        key, step = ("time.dt_max", t.dt_max) if t.adaptive else ("time.dt", t.dt)
+        if interval < step * (1 - 1e-9):
+            what = "" if given else f" (derived: time.end / 50 = {t.end!r} / 50)"
+            raise self.error("output.interval", interval,
+                             f"is shorter than {key} = {step!r} s{what}: every step would "
+                             f"end at an output time, so the run would step by "
+                             f"{interval!r} s, not {key}; set output.interval >= {step!r} s "
+                             f"or {key} <= {interval!r} s")
 
     def size(self, case: Case) -> None:
         """Refuse a case this machine cannot hold, or one with more frames or
@@ -645,10 +674,22 @@ class _Loader:
         n = case.estimated_particles
         need, have = n * BYTES_PER_PARTICLE, _physical_memory()
         if have is not None and need > have:
+            t = case.tank
+            boundary = n - case.estimated_interior_particles
+            fits = f"this machine has {have / 2**30:.3g} GiB"
+            if boundary > n / 2:
+                # most of them are the tank's layers: blame the layer count
+                key = ("geometry.tank.wall_layers" if t.wall_layers >= t.dummy_layers
+                       else "geometry.tank.dummy_layers")
+                raise self.error(key, getattr(t, key.rpartition(".")[2]),
+                                 f"the tank's {t.wall_layers} wall and {t.dummy_layers} dummy "
+                                 f"layers would hold about {boundary:.3g} of the case's "
+                                 f"{n:.3g} particles, which need about {need / 2**30:.3g} GiB; "
+                                 f"{fits} (the scheme needs "
+                                 f"{_layers_needed(case.scheme)} layers in all)")
             raise self.error("particles.l0", case.l0,
                              f"the case would hold about {n:.3g} particles, which need about "
-                             f"{need / 2**30:.3g} GiB; this machine has {have / 2**30:.3g} GiB "
-                             f"(a larger l0 or a smaller tank)")
+                             f"{need / 2**30:.3g} GiB; {fits} (a larger l0 or a smaller tank)")
         frames = case.time.end / case.output.interval
         if frames > MAX_FRAMES:
             raise self.error("output.interval", case.output.interval,
@@ -695,8 +736,8 @@ class _Loader:
                            wall_contacts=v["wall_contacts"], wall_material=wall,
                            max_overlap=v["max_overlap"])
 
-    def lumps(self, geometry: dict, l0: float, tank: Tank,
-              materials: dict[str, Material]) -> tuple[Lump, ...]:
+    def lumps(self, geometry: dict, l0: float, tank: Tank, materials: dict[str, Material],
+              blocks: tuple[Block, ...] = ()) -> tuple[Lump, ...]:
         raw = geometry.get("lump", [])
         if not isinstance(raw, list) or not all(isinstance(b, dict) for b in raw):
             raise self.error("geometry.lump", raw,
@@ -717,8 +758,50 @@ class _Loader:
                     raise self.error(f"{key}.center", list(lump.center),
                                      f"the lump (side {lump.side}) reaches outside the tank "
                                      f"interior along axis {a}")
+            self.lump_overlaps(key, lump, l0, blocks, out)
             out.append(lump)
         return tuple(out)
+
+    def lump_overlaps(self, key: str, lump: Lump, l0: float, blocks: tuple[Block, ...],
+                      lumps: list[Lump]) -> None:
+        """Refuse a lump that reaches into a block or into an earlier lump.
+
+        Overlapping particles sit closer than the lattice spacing, so the
+        number density there is far above n0: the first pressure solve
+        blows them apart and the run dies at step 1 with a particle through
+        a wall, naming neither shape. Each lump particle is taken as a disk
+        (ball) of the lump's spacing a, as the tank check does: it may touch
+        a block's face or another lump's particle, not reach into them.
+        Nothing in demps carves water around a solid; a solid in water is
+        built as water blocks around it (validation/solids.py does so)."""
+        tol = _LATTICE_TOL * l0
+        a = lump.spacing * l0
+        pts = G.lump_positions(lump.center, lump.side, a)
+        own = _lump_box(lump, l0)
+        value = {"center": list(lump.center), "side": lump.side}
+        for j, b in enumerate(blocks):
+            # distance of each particle centre from the block's box
+            gap = np.maximum(np.maximum(np.asarray(b.min) - pts, pts - np.asarray(b.max)), 0.0)
+            if (np.linalg.norm(gap, axis=1) < 0.5 * a - tol).any():
+                raise self.error(key, value, (
+                    f"overlaps geometry.block[{j}] {_box(b.min, b.max)} in "
+                    f"{_box(*_intersection(own, (b.min, b.max)))}; a lump may touch a block "
+                    f"but not reach into it (to put a lump in water, split the water into "
+                    f"blocks around it)"))
+        for j, other in enumerate(lumps):
+            b_ = other.spacing * l0
+            reach = 0.5 * (a + b_) - tol
+            if math.dist(lump.center, other.center) >= (_lump_radius(lump, l0)
+                                                        + _lump_radius(other, l0) + reach):
+                continue  # too far apart to touch
+            theirs = G.lump_positions(other.center, other.side, b_)
+            d = np.linalg.norm(pts[:, None, :] - theirs[None, :, :], axis=2)
+            if (d < reach).any():
+                raise self.error(key, value, (
+                    f"overlaps geometry.lump[{j}] (center = "
+                    f"{fmt_value(list(other.center))}, side = {other.side}) in "
+                    f"{_box(*_intersection(own, _lump_box(other, l0)))}; lumps may touch "
+                    f"but not overlap"))
 
     def probes(self, raw: Any, l0: float, tank: Tank, spec: F.Framework) -> tuple[Probe, ...]:
         """[[probes]]: each key checked against the probe's kind, the names
@@ -832,8 +915,7 @@ class _Loader:
         wall = t["wall_layers"]
         dummy = t.get("dummy_layers", "auto")
         if dummy == "auto":
-            total = math.ceil(max(scheme["re_number_density"], scheme["re_laplacian"]) - 1e-9)
-            dummy = max(0, total - wall)
+            dummy = max(0, _layers_needed(scheme) - wall)
         return Tank(min=lo, max=hi, wall_layers=wall, dummy_layers=dummy,
                     open_top=t["open_top"], walls=t["walls"])
 
@@ -867,8 +949,10 @@ class _Loader:
                        for a in range(self.dim)):
                     raise self.error(
                         key, {"min": list(lo), "max": list(hi)},
-                        f"overlaps geometry.block[{j}] {fmt_value(list(other.min))}.."
-                        f"{fmt_value(list(other.max))}")
+                        f"overlaps geometry.block[{j}] {_box(other.min, other.max)} in "
+                        f"{_box(*_intersection((lo, hi), (other.min, other.max)))}; blocks "
+                        f"may touch but not overlap (to put one shape inside another, split "
+                        f"the outer one into blocks around it)")
             vel = v.get("velocity", tuple([0.0] * self.dim))
             packing = v["packing"]
             if packing == "hexagonal" and self.dim != 2:
@@ -901,7 +985,7 @@ class _Loader:
                 f"breaks the Courant limit: dt * u_ref / l0 = {c:.3g} > time.courant_max = "
                 f"{t.courant_max!r}, with u_ref = sqrt(v0^2 + 2 |g| H) = {u:.3g} m/s "
                 f"(free fall over the fluid height H = {case.fluid_height:.4g} m); "
-                f"the largest allowed dt is {_round_down(case.max_stable_dt)} s "
+                f"the largest allowed dt is {round_down(case.max_stable_dt)} s "
                 f"(or set time.adaptive = true)")
 
 
@@ -964,7 +1048,37 @@ def _g(x: float) -> str:
     return f"{x:.10g}"
 
 
-def _round_down(x: float, digits: int = 3) -> str:
+def _box(lo, hi) -> str:
+    """[x0, y0]..[x1, y1], short numbers."""
+    return (f"[{', '.join(f'{x:.6g}' for x in lo)}]..[{', '.join(f'{x:.6g}' for x in hi)}]")
+
+
+def _intersection(a, b) -> tuple[list[float], list[float]]:
+    """The box where two boxes (lo, hi) overlap."""
+    return ([max(x, y) for x, y in zip(a[0], b[0])], [min(x, y) for x, y in zip(a[1], b[1])])
+
+
+def _lump_radius(lump: Lump, l0: float) -> float:
+    """Largest distance of a lump particle's centre from the lump's centre:
+    a hexagon's corner (side - 1) a, an fcc ball's (side - 1/2) a."""
+    a = lump.spacing * l0
+    return (lump.side - 1) * a if len(lump.center) == 2 else (lump.side - 0.5) * a
+
+
+def _lump_box(lump: Lump, l0: float) -> tuple[list[float], list[float]]:
+    """The box the lump's particles (disks or balls of its spacing) fill."""
+    half = lump.half_extent(l0)
+    r = 0.5 * lump.spacing * l0
+    return ([c - h - r for c, h in zip(lump.center, half)],
+            [c + h + r for c, h in zip(lump.center, half)])
+
+
+def _layers_needed(scheme: dict) -> int:
+    """Boundary layers that cover the largest influence radius (in l0)."""
+    return math.ceil(max(scheme["re_number_density"], scheme["re_laplacian"]) - 1e-9)
+
+
+def round_down(x: float, digits: int = 3) -> str:
     """x rounded down to `digits` significant figures (so it passes the check)."""
     if x <= 0 or not math.isfinite(x):
         return repr(x)
