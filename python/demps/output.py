@@ -24,6 +24,7 @@ rewritten after each frame, so a killed run still leaves a readable series.
 from __future__ import annotations
 
 import base64
+import binascii
 import csv
 import json
 import math
@@ -179,9 +180,31 @@ def _read_array(el: ET.Element, header_dtype: np.dtype) -> np.ndarray:
     return a.reshape(-1, ncomp) if ncomp > 1 else a
 
 
+def _parse_xml(path: str | Path) -> ET.Element:
+    """The root of an XML file; a file cut short or not XML is a ValueError
+    naming it (ElementTree's ParseError names neither file nor cause)."""
+    try:
+        return ET.parse(str(path)).getroot()
+    except ET.ParseError as e:
+        raise ValueError(f"{path}: not a complete XML file ({e}); was it cut short "
+                         f"(a run killed while writing it)?") from None
+
+
 def read_vtu(path: str | Path) -> VtuFrame:
-    """Read a .vtu written by `write_vtu` (inline binary or ascii, uncompressed)."""
-    root = ET.parse(str(path)).getroot()
+    """Read a .vtu written by `write_vtu` (inline binary or ascii, uncompressed).
+    Anything unreadable is a ValueError naming the file."""
+    root = _parse_xml(path)
+    try:
+        return _vtu_frame(root, path)
+    except (KeyError, AttributeError, TypeError, IndexError, binascii.Error) as e:
+        # a missing element or attribute, an unknown type, bad base64
+        raise ValueError(f"{path}: not a VTU file this reader understands ({e})") from None
+    except ValueError as e:
+        msg = str(e)
+        raise ValueError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
+
+
+def _vtu_frame(root: ET.Element, path: str | Path) -> VtuFrame:
     if root.tag != "VTKFile" or root.get("type") != "UnstructuredGrid":
         raise ValueError(f"{path}: not a VTK UnstructuredGrid file")
     if root.get("compressor"):
@@ -252,9 +275,12 @@ class PvdWriter:
 def read_pvd(path: str | Path) -> list[tuple[float, Path]]:
     """(time, absolute frame path) of each DataSet of a .pvd file."""
     path = Path(path)
-    root = ET.parse(str(path)).getroot()
-    return [(float(d.get("timestep")), path.parent / d.get("file"))
-            for d in root.iter("DataSet")]
+    root = _parse_xml(path)
+    try:
+        return [(float(d.get("timestep")), path.parent / d.get("file"))
+                for d in root.iter("DataSet")]
+    except (TypeError, ValueError):
+        raise ValueError(f"{path}: a DataSet without a numeric timestep or a file") from None
 
 
 # --- CSV and JSON ------------------------------------------------------------------
