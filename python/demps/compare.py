@@ -17,13 +17,14 @@ import math
 from pathlib import Path
 from typing import Sequence
 
-from .case import Case
+from .case import Case, CaseError
 from .figures import compare_figure
 from .frameworks import SOLID
-from .orchestrate import run_case
+from .orchestrate import open_simulation, run_case
 from .output import RunOutput
 
-__all__ = ["AFTER_IMPACT", "impact_time", "read_solid_metrics", "metrics_at", "compare"]
+__all__ = ["AFTER_IMPACT", "impact_time", "predicted_impact", "check_end", "read_solid_metrics",
+           "metrics_at", "compare"]
 
 #: Columns of Fig. 2: seconds after impact.
 AFTER_IMPACT = (0.02, 0.04, 0.06, 0.08, 0.10)
@@ -49,21 +50,84 @@ def impact_time(rows: list[dict[str, float]]) -> float:
     raise ValueError("the solid never reaches the water level in this run")
 
 
+def predicted_impact(case: Case) -> float:
+    """When the lowest solid particle reaches the still-water level in free
+    fall from its start (inf if it never does): for each solid shape, its
+    lowest particle centre h above the level, falling at v0 (down) under g
+    (down), reaches it at t = (sqrt(v0^2 + 2 g h) - v0)/g. Before impact
+    the solid meets nothing (no air), so this is what `impact_time`
+    measures, to the output interval."""
+    level, l0 = case.water_level, case.l0
+    g = -case.gravity[-1]
+    first = math.inf
+    for s in (*case.blocks, *case.lumps):
+        if case.materials[s.material].phase != "solid":
+            continue
+        low = (s.min[-1] + 0.5 * l0 if hasattr(s, "min")
+               else s.center[-1] - s.half_extent(l0)[-1])
+        h, v = low - level, -s.velocity[-1]
+        if h <= 0.0:
+            return 0.0
+        if g > 0.0:
+            t = (math.sqrt(max(v * v + 2.0 * g * h, 0.0)) - v) / g
+        else:
+            t = h / v if v > 0.0 else math.inf
+        first = min(first, t)
+    return first
+
+
+def check_end(case: Case, given: bool = False) -> None:
+    """Refuse, before any run, an end time that leaves no column of the
+    figure: the first is impact + AFTER_IMPACT[0], and one output interval
+    more, since the measured impact is read from the frames (the mud drop:
+    0.1466 s predicted, 0.1474 s measured with frames every 0.002 s).
+    `given`: the end came from --end (named so), not from time.end."""
+    impact = predicted_impact(case)
+    key = "--end" if given else "time.end"
+    if math.isinf(impact):
+        raise CaseError(case.source, key, case.time.end,
+                        "no solid ever reaches the still-water level (none falls towards it), "
+                        "so the figure has no impact to count from")
+    need = impact + AFTER_IMPACT[0] + case.output.interval
+    if case.time.end < need:
+        every = impact + AFTER_IMPACT[-1] + case.output.interval
+        raise CaseError(case.source, key, case.time.end,
+                        f"the runs would end before the first column of the figure, impact + "
+                        f"{AFTER_IMPACT[0]} s (the solid reaches the still-water level at "
+                        f"t = {impact:.4g} s in free fall; the first column needs the runs to "
+                        f"reach {need:.4g} s with output.interval = {case.output.interval:g} s); "
+                        f"use {key} >= {_round_up(need)}, or >= {_round_up(every)} for every "
+                        f"column")
+
+
+def _round_up(x: float) -> str:
+    """x rounded up to 4 significant figures (so that it passes the check)."""
+    e = math.floor(math.log10(x)) - 3
+    return f"{math.ceil(x / 10.0 ** e) * 10.0 ** e:.4g}"
+
+
 def metrics_at(rows: list[dict[str, float]], time: float) -> dict[str, float]:
     """The row nearest `time`."""
     return min(rows, key=lambda r: abs(r["time"] - time))
 
 
 def compare(case: Case, models: Sequence[str], out: str | Path, *, threads: int | None = None,
-            progress: bool = True, quiet: bool = False, figure: str | Path | None = None
-            ) -> dict:
+            progress: bool = True, quiet: bool = False, figure: str | Path | None = None,
+            end_given: bool = False) -> dict:
     """Run `case` in each framework of `models`, draw Fig. 2 and return
     {"figure", "impact", "times", "runs": {model: dir}, "metrics": {model: [rows]},
-    "wall_seconds": {model: s}}."""
+    "wall_seconds": {model: s}}. An end before the first column is refused
+    before anything runs (`check_end`)."""
     out = Path(out)
+    cases = {m: case.with_overrides(framework=m, directory=str(out / m)) for m in models}
+    check_end(case, given=end_given)
+    for c in cases.values():
+        if c.framework_spec.uses_dem:
+            # the DEM's stability refusal needs the built grains: build them
+            # now, so that a later run's refusal does not come after the others ran
+            open_simulation(c, threads=threads)
     runs, wall = {}, {}
-    for m in models:
-        c = case.with_overrides(framework=m, directory=str(out / m))
+    for m, c in cases.items():
         if not quiet:
             print(f"demps: compare: {m}", flush=True)
         r = run_case(c, threads=threads, progress=progress, quiet=quiet)
@@ -73,9 +137,10 @@ def compare(case: Case, models: Sequence[str], out: str | Path, *, threads: int 
     impact = sum(impacts) / len(impacts)
     last = min(rows[-1]["time"] for rows in table.values())
     after = [a for a in AFTER_IMPACT if impact + a <= last + 1e-9]
-    if not after:
-        raise ValueError(f"the runs end at {last:g} s, before impact + {AFTER_IMPACT[0]} s "
-                         f"(impact at {impact:.4f} s): run them longer (--end)")
+    if not after:  # the measured impact came later than free fall predicts
+        raise CaseError(case.source, "time.end", last,
+                        f"the runs end before impact + {AFTER_IMPACT[0]} s (impact measured "
+                        f"at {impact:.4f} s): run them longer (--end)")
     times = [impact + a for a in after]
     png = Path(figure) if figure is not None else out / "fig2_compare.png"
     compare_figure({m: runs[m] for m in models}, times, png,
