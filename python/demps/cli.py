@@ -24,6 +24,7 @@ a missing compiled core or an internal error, 130 when interrupted.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -139,25 +140,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", metavar="RUN", help="run directory (or its .pvd / a .vtu file)")
     p.add_argument("--color", choices=("pressure", "speed", "kind"), default=None,
                    help="what colours the moving particles (default: pressure, or speed for a DEM run)")
-    p.add_argument("--frames", default="all", metavar="all|last|N,M",
+    p.add_argument("--frames", default=None, metavar="all|last|N,M",
                    help="frames to plot: all, last, or numbers like 0,10,-1 (default: all)")
     p.add_argument("--out", metavar="DIR", help="where the PNGs go (default: RUN/plots)")
-    p.add_argument("--contacts", action="store_true",
-                   help="draw the contact network instead (the paper's Fig. 3; dem and dem-mps "
-                        "runs): one PNG, RUN/plots/contacts.png")
-    p.add_argument("--probes", action="store_true",
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--contacts", action="store_true",
+                      help="draw the contact network instead (the paper's Fig. 3; dem and "
+                           "dem-mps runs): one PNG, RUN/plots/contacts.png")
+    mode.add_argument("--probes", action="store_true",
                    help="plot the per-step records instead: every probe of probes.csv and "
                         "every column of bodies.csv against time, RUN/plots/probes.png and "
                         "bodies.png")
-    p.add_argument("--movie", action="store_true",
-                   help="one MP4 of the selected frames instead of PNGs, RUN/plots/<color>.mp4")
-    p.add_argument("--fps", type=_positive_float, default=10.0, metavar="N",
+    mode.add_argument("--movie", action="store_true",
+                      help="one MP4 of the selected frames instead of PNGs, "
+                           "RUN/plots/<color>.mp4")
+    p.add_argument("--fps", type=_positive_float, default=None, metavar="N",
                    help="with --movie: frames per second of the video (default: 10)")
     p.add_argument("--times", metavar="T1,T2,...",
                    help="with --contacts: simulated times in s (default: impact + 0.02 ... "
                         "0.10 s when the run has solid_metrics.csv, else 6 frames spread "
                         "over the run)")
-    p.set_defaults(func=_cmd_plot)
+    p.set_defaults(func=_cmd_plot, check=_plot_options)
 
     v = sub.add_parser("validate", parents=[debug, threads], help="run validation cases and write docs/validation.md",
                        description="Run shipped validation cases for the paper and modern schemes, "
@@ -181,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default="docs/figures", metavar="DIR", help="figures (default: docs/figures)")
     v.add_argument("--doc", default="docs/validation.md", metavar="FILE",
                    help="markdown file whose tables are rewritten (default: docs/validation.md)")
-    v.set_defaults(func=_cmd_validate)
+    v.set_defaults(func=_cmd_validate, check=_validate_options)
 
     i = sub.add_parser("info", parents=[debug], help="summary of a run directory",
                        description="Summarise a run directory: case, version, status and "
@@ -202,7 +205,51 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--dim", type=int, choices=(2, 3), default=2,
                    help="number of space dimensions (default: 2)")
     d.set_defaults(func=_cmd_show_defaults)
+    parser.commands = sub.choices  # for main's checks of options that go together
     return parser
+
+
+def _plot_options(args) -> str | None:
+    """Options of `demps plot` given without the mode they apply to (they
+    would be ignored without a word)."""
+    if args.times is not None and not args.contacts:
+        return "--times applies to --contacts only"
+    if args.fps is not None and not args.movie:
+        return "--fps applies to --movie only"
+    for given, flag in ((args.color is not None, "--color"), (args.frames is not None, "--frames")):
+        if given and (args.contacts or args.probes):
+            return f"{flag} does not apply to {'--contacts' if args.contacts else '--probes'}"
+    return None
+
+
+def _validate_options(args) -> str | None:
+    """Options of `demps validate` that the chosen validation does not read."""
+    if args.coarse and args.name not in ("solids", "all"):
+        return "--coarse applies to `validate solids` (or all) only"
+    if args.resolutions is not None and args.name not in ("dam_break", "pressure", "all"):
+        return "--resolutions applies to `validate dam_break`, `pressure` (or all) only"
+    if args.end is not None and args.name not in ("hydrostatic", "rest", "pressure_noise",
+                                                  "all"):
+        return "--end applies to `validate hydrostatic`, `rest`, `pressure_noise` (or all) only"
+    return None
+
+
+def available_cores() -> int:
+    """CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        return os.cpu_count() or 1
+
+
+def _cap_threads(args) -> None:
+    """More worker threads than cores only make the core's threads wait for
+    each other: cap --threads at the cores, and say so."""
+    n, cores = getattr(args, "threads", None), available_cores()
+    if n is not None and n > cores:
+        print(f"demps: note: --threads {n} is more than the {cores} cores available; "
+              f"using {cores}", file=sys.stderr)
+        args.threads = cores
 
 
 def _cmd_run(args) -> int:
@@ -226,7 +273,7 @@ def _cmd_compare(args) -> int:
     case = load_case(args.case).with_overrides(end=args.end)
     out = Path(args.out) if args.out else Path("runs") / f"{case.name}_compare"
     result = compare(case, models, out, threads=args.threads, progress=not args.quiet,
-                     quiet=args.quiet)
+                     quiet=args.quiet, end_given=args.end is not None)
     print(format_table(result))
     print(f"demps: wrote {result['figure']}")
     return EXIT_OK
@@ -239,12 +286,13 @@ def _cmd_plot(args) -> int:
         return EXIT_OK
     if args.contacts:
         return _plot_contacts(args)
+    frames = args.frames or "all"
     if args.movie:
-        mp4 = movie_run(args.run, color=args.color, frames=args.frames, out_dir=args.out,
-                        fps=args.fps)
+        fps = {} if args.fps is None else {"fps": args.fps}
+        mp4 = movie_run(args.run, color=args.color, frames=frames, out_dir=args.out, **fps)
         print(f"demps: wrote {mp4}")
         return EXIT_OK
-    written = plot_run(args.run, color=args.color, frames=args.frames, out_dir=args.out)
+    written = plot_run(args.run, color=args.color, frames=frames, out_dir=args.out)
     if written:
         print(f"demps: wrote {len(written)} PNG file(s) to {written[0].parent}")
     return EXIT_OK
@@ -379,13 +427,19 @@ def _cmd_show_defaults(args) -> int:
 def _fail(msg: str, code: int, debug: bool) -> int:
     if debug:
         traceback.print_exc()
-    print(f"demps: error: {msg}", file=sys.stderr)
+    one_line = "; ".join(line.strip() for line in str(msg).splitlines() if line.strip())
+    print(f"demps: error: {one_line}", file=sys.stderr)
     return code
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `demps` script; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    problem = args.check(args) if hasattr(args, "check") else None
+    if problem:
+        parser.commands[args.command].error(problem)  # exits 2, like any bad option
+    _cap_threads(args)
     debug = getattr(args, "debug", False)
     try:
         return args.func(args)
@@ -408,7 +462,7 @@ def main(argv: list[str] | None = None) -> int:
                          EXIT_FAILURE, debug)
         if isinstance(e, ValueError) and args.command == "plot":
             return _fail(str(e), EXIT_INPUT, debug)
-        return _fail(f"{type(e).__name__}: {e} (run with --debug for the traceback)",
+        return _fail(f"internal error: {e} (run with --debug for the traceback)",
                      EXIT_FAILURE, debug)
 
 
