@@ -380,7 +380,9 @@ PARAMS: list[Param] = [
           doc="Largest time step when adaptive."),
     # [output]
     Param("output", "interval", "float", "s", Derived("time.end / 50"), range=POSITIVE,
-          doc="Simulated time between frames (a frame is also written at t = 0 and at the end)."),
+          doc="Simulated time between frames (a frame is also written at t = 0 and at the end). "
+              "At least time.dt (time.dt_max when adaptive): the steps end on the output times, "
+              "so a shorter interval would shorten every step; such a case is refused."),
     Param("output", "fields", "list[str]", None, list(OUTPUT_FIELDS[:6]),
           choices=OUTPUT_FIELDS,
           doc="Point arrays written to each .vtu frame."),
@@ -453,7 +455,9 @@ PARAMS: list[Param] = [
     Param("geometry.block", "min", "vector", "m", REQUIRED,
           doc="Lower corner of the box. Particles sit at min + (i + 1/2) l0."),
     Param("geometry.block", "max", "vector", "m", REQUIRED,
-          doc="Upper corner of the box; each extent a whole number of l0."),
+          doc="Upper corner of the box; each extent a whole number of l0. Blocks may touch "
+              "but not overlap each other or a lump (a solid in water: water blocks around "
+              "it)."),
     Param("geometry.block", "velocity", "vector", "m/s", Derived("zero"),
           doc="Initial velocity of the block's particles."),
     Param("geometry.block", "packing", "str", None, "square", choices=("square", "hexagonal"),
@@ -463,7 +467,9 @@ PARAMS: list[Param] = [
     Param("geometry.lump", "material", "str", None, REQUIRED,
           doc="Name of a [materials.<name>] table."),
     Param("geometry.lump", "center", "vector", "m", REQUIRED,
-          doc="Centre of the lump (a lattice site)."),
+          doc="Centre of the lump (a lattice site). The lump's particles, disks (balls) of "
+              "its spacing, must stay inside the tank and may touch but not reach into a "
+              "block or another lump."),
     Param("geometry.lump", "side", "int", None, 4, range=Range(lo=2),
           doc="2D: particles along each side of the hexagon, 3 s (s - 1) + 1 in all (paper: "
               "4, 37 particles, 90 bonds). 3D: the ball holds the fcc sites within "
@@ -505,7 +511,11 @@ PARAMS: list[Param] = [
           equation="docs/physics.md eq. (17.3)"),
     # [dem]
     Param("dem", "substeps", "int", None, 100, range=Range(lo=1),
-          doc="DEM sub-steps per time step: delta t = time.dt / substeps (paper: 100)."),
+          doc="DEM sub-steps per time step: delta t = time.dt / substeps (paper: 100). A delta t "
+              "above the explicit spring or dashpot limit of the grains' contact constants is "
+              "refused when the run is set up, with the largest stable time.dt and the "
+              "sub-steps needed.",
+          equation="delta t <= 2 sqrt(m/k_n) and delta t <= 2 m/(Z eta_n) (docs/physics.md §15)"),
     Param("dem", "skin", "float", "l0", 0.1, range=NON_NEGATIVE,
           doc="Extra search distance of the contact list, built once per time step; a grain "
               "that moves half of it forces a rebuild."),
