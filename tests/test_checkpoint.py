@@ -220,12 +220,14 @@ def test_resume_refuses_what_it_cannot_continue_with_one_line(tmp_path):
     # A checkpoint without an attribute, or with a damaged case.
     with h5py.File(ck, "a") as f:
         del f.attrs["kind"]
-    assert "unreadable checkpoint (KeyError" in resume(run, "--end", "0.02")
+    err = resume(run, "--end", "0.02")
+    assert "unreadable checkpoint (missing: " in err and "kind" in err and "KeyError" not in err
     with h5py.File(ck, "a") as f:
         f.attrs["kind"] = "end"
         del f["case"]
         f["case"] = "{not json"
-    assert "unreadable checkpoint (JSONDecodeError" in resume(run, "--end", "0.02")
+    err = resume(run, "--end", "0.02")
+    assert "unreadable checkpoint (not valid JSON: " in err and "JSONDecodeError" not in err
     # An HDF5 file that is not a checkpoint.
     other = tmp_path / "other.h5"
     with h5py.File(other, "w") as f:

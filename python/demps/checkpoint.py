@@ -169,7 +169,10 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     except CheckpointError:
         raise
     except (OSError, KeyError, ValueError, TypeError) as e:
-        raise CheckpointError(f"{path}: unreadable checkpoint ({type(e).__name__}: {e})") from None
+        # what is wrong, without the exception's type (a message, not a traceback)
+        what = (f"missing: {e.args[0] if e.args else e}" if isinstance(e, KeyError) else
+                f"not valid JSON: {e}" if isinstance(e, json.JSONDecodeError) else str(e))
+        raise CheckpointError(f"{path}: unreadable checkpoint ({what})") from None
 
 
 def _plain(v):
