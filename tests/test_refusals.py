@@ -303,3 +303,17 @@ def test_an_unexpected_error_is_one_line_without_its_type_name(monkeypatch, caps
 def test_the_error_handler_prints_no_exception_type_names():
     src = (ROOT / "python" / "demps" / "cli.py").read_text()
     assert "type(e)" not in src and "__class__" not in src
+
+
+def test_a_warning_is_printed_with_quiet_too(tmp_path, capsys):
+    # A light rigid body on the floor (docs/physics.md §16): a caveat about
+    # the results, which --quiet (no progress, no summary) must not hide.
+    pytest.importorskip("demps._core")
+    from demps import open_simulation
+    from demps.validation import solids
+    case, _ = solids.floating_case(0.004, "modern", gap=0)
+    case = case.with_overrides(end=2 * case.time.dt, directory=str(tmp_path / "run"))
+    open_simulation(case).run(quiet=True)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("demps: warning: the rigid body") \
+        and "will not rise" in err[0], err
