@@ -306,13 +306,20 @@ def test_the_error_handler_prints_no_exception_type_names():
 
 
 def test_a_warning_is_printed_with_quiet_too(tmp_path, capsys):
-    # A light rigid body on the floor (docs/physics.md §16): a caveat about
-    # the results, which --quiet (no progress, no summary) must not hide.
+    # A light rigid body on a dry floor (docs/physics.md §16.3): a caveat
+    # about the results, which --quiet (no progress, no summary) must not hide.
     pytest.importorskip("demps._core")
     from demps import open_simulation
-    from demps.validation import solids
-    case, _ = solids.floating_case(0.004, "modern", gap=0)
-    case = case.with_overrides(end=2 * case.time.dt, directory=str(tmp_path / "run"))
+    from demps.case import Case
+    l0 = 0.004
+    case = Case.from_dict({
+        "case": {"name": "dry_corner", "dim": 2, "framework": "rigid"}, "particles": {"l0": l0},
+        "time": {"end": 2e-4, "dt": 1e-4}, "output": {"interval": 1e-4},
+        "materials": {"water": {"density": 1000.0, "viscosity": 1e-6}, "block": {"density": 800.0, "phase": "solid"}},
+        "geometry": {"tank": {"min": [0, 0], "max": [0.2, 0.2]},
+                     "block": [{"material": "water", "min": [0.16, 0], "max": [0.2, 0.04]},
+                               {"material": "block", "min": [0.02, 0], "max": [0.06, 0.02]}]}}, source="dry_corner")
+    case = case.with_overrides(directory=str(tmp_path / "run"))
     open_simulation(case).run(quiet=True)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("demps: warning: the rigid body") \
