@@ -206,10 +206,13 @@ def test_toml_syntax_error_exits_2(tmp_path, capsys):
 
 
 def test_missing_case_exits_2(tmp_path, capsys, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # the default cases/mud_drop.toml is not here
-    assert cli.main(["run"]) == 2
+    monkeypatch.chdir(tmp_path)  # neither a file nor a shipped case's name
+    assert cli.main(["run", "cases/no_such_case.toml"]) == 2
     err = capsys.readouterr().err
-    assert err.strip() == "demps: error: case file not found: cases/mud_drop.toml"
+    assert err.count("\n") == 1 and err.startswith(
+        "demps: error: case file not found: cases/no_such_case.toml (not a file, nor the name "
+        "of a shipped case: dam_break, ")
+    assert "`demps cases` lists them" in err
 
 
 def test_debug_shows_traceback(tmp_path, capsys):
@@ -409,11 +412,22 @@ def test_compare_draws_fig2_and_plot_contacts_draws_fig3(tmp_path):
     case = tmp_path / "small_drop.toml"
     case.write_text(SMALL_DROP_TOML)
     out = tmp_path / "cmp"
-    code, stdout, err = run_cli("compare", case, "--out", out, "--quiet")
+    code, stdout, err = run_cli("compare", case, "--out", out)
     assert code == 0, err
     for m in ("dem-mps", "two-fluid", "rigid"):
         assert (out / m / "solid_metrics.csv").is_file()
         assert f"{m:<10}  " in stdout or f"{m:<10} " in stdout
+    # Progress of the whole comparison on stderr (not a terminal: lines): a
+    # line as each framework starts, with the share done, and each run's
+    # lines carry the whole's share and ETA.
+    starts = [ln for ln in err.splitlines() if ln.startswith("demps: compare [")]
+    assert [ln.split("]")[0] for ln in starts] == [
+        "demps: compare [1/3", "demps: compare [2/3", "demps: compare [3/3"], err
+    assert [ln.split("(compare ")[1].split("%")[0] for ln in starts] == ["0", "33", "67"]
+    shares = [int(ln.split("; compare ")[1].split("%")[0]) for ln in err.splitlines()
+              if ln.startswith("demps: t = ") and "; compare " in ln]
+    assert len(shares) >= 6 and shares == sorted(shares) and shares[-1] == 100, err
+    assert any(ln.startswith("demps: compare: 3 runs in ") for ln in err.splitlines()), err
     assert "impact at t = " in stdout
     png = out / "fig2_compare.png"
     assert png.stat().st_size > 10_000

@@ -24,7 +24,8 @@ PKG = Path(__file__).resolve().parents[1] / "python" / "demps"
 #: from the layers before it.
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     # core_keys: the core's key table, generated (demps.reference), imports nothing
-    ("base", ("demps._version", "demps.native", "demps.progress", "demps.core_keys")),
+    ("base", ("demps._version", "demps.native", "demps.progress", "demps.core_keys",
+              "demps.shipped")),
     ("declarations", ("demps.frameworks", "demps.params", "demps.case", "demps.geometry",
                       "demps.reference")),
     ("measures", ("demps.solid_metrics",)),
@@ -34,7 +35,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("analysis", ("demps.plot", "demps.figures", "demps.info", "demps.validation",
                   "demps.validation.dam_break", "demps.validation.hydrostatic",
                   "demps.validation.pressure", "demps.validation.pressure_noise",
-                  "demps.validation.solids")),
+                  "demps.validation.solids", "demps.validation.suite")),
     ("orchestration", ("demps.orchestrate", "demps.compare")),
     ("command line", ("demps.cli", "demps.__main__")),
     ("public API", ("demps",)),

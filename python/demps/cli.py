@@ -7,13 +7,19 @@
     demps plot RUN --contacts [--times T1,T2,...]
     demps plot RUN --probes
     demps plot RUN --movie [--color ...] [--frames ...] [--fps N]
-    demps validate [hydrostatic|dam_break|rest|pressure|pressure_noise|solids|all] [--schemes paper,modern] [--resolutions N,M] [--coarse]
+    demps validate [hydrostatic|dam_break|rest|pressure|pressure_noise|solids|all] [--schemes paper,modern] [--resolutions N,M] [--coarse] [--quiet]
+    demps cases
     demps info RUN
     demps show-defaults [--scheme paper|modern] [--dim 2|3]
     demps --version
 
-CASE defaults to cases/mud_drop.toml (the paper's experiment), relative to
-the working directory.
+CASE is a case file, or the name of a case shipped with demps (`demps
+cases` lists them; `mud_drop` or `mud_drop.toml`): a path that exists wins.
+It defaults to the shipped mud_drop (the paper's experiment), so `demps run`
+works from any folder; outputs go to runs/ in the working directory.
+
+Long commands report progress with an ETA on stderr (demps.progress);
+--quiet turns it off.
 
 Errors are one line on stderr, ``demps: error: ...``, never a traceback
 (``--debug`` shows it): exit code 2 for bad input (case file, missing or
@@ -40,11 +46,10 @@ from .orchestrate import resume_run, run_case
 from .params import SCHEMES, lookup
 from .plot import find_frames, movie_run, plot_probes, plot_run
 from .reference import defaults_toml
-from .validation import dam_break, hydrostatic, pressure, pressure_noise, solids
+from .shipped import DEFAULT_CASE, case_names, case_path, cases_dir, resolve_case
+from .validation import suite
 
 __all__ = ["main", "build_parser", "DEFAULT_CASE"]
-
-DEFAULT_CASE = "cases/mud_drop.toml"
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -94,7 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run a case file and write frames, diagnostics.csv "
                                    "and run.json to the output directory.")
     r.add_argument("case", nargs="?", default=DEFAULT_CASE, metavar="CASE",
-                   help=f"case file (default: {DEFAULT_CASE})")
+                   help=f"case file or shipped case name (default: {DEFAULT_CASE}; "
+                        "`demps cases` lists them)")
     r.add_argument("--out", metavar="DIR",
                    help="output directory (default: the case's output.directory, "
                         "runs/<case name>)")
@@ -123,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "at impact + 0.02 ... 0.10 s (Gotoh et al. 2003, Fig. 2) and "
                                    "print their solid metrics.")
     c.add_argument("case", nargs="?", default=DEFAULT_CASE, metavar="CASE",
-                   help=f"case file (default: {DEFAULT_CASE})")
+                   help=f"case file or shipped case name (default: {DEFAULT_CASE})")
     c.add_argument("--models", default=",".join(frameworks.COMPARED), metavar="A,B,...",
                    help="frameworks to run, one row each (default: %(default)s)")
     c.add_argument("--out", metavar="DIR",
@@ -153,6 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="one MP4 of the selected frames instead of PNGs, RUN/plots/<color>.mp4")
     p.add_argument("--fps", type=_positive_float, default=10.0, metavar="N",
                    help="with --movie: frames per second of the video (default: 10)")
+    p.add_argument("--quiet", action="store_true", help="no progress")
     p.add_argument("--times", metavar="T1,T2,...",
                    help="with --contacts: simulated times in s (default: impact + 0.02 ... "
                         "0.10 s when the run has solid_metrics.csv, else 6 frames spread "
@@ -181,7 +188,14 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default="docs/figures", metavar="DIR", help="figures (default: docs/figures)")
     v.add_argument("--doc", default="docs/validation.md", metavar="FILE",
                    help="markdown file whose tables are rewritten (default: docs/validation.md)")
+    v.add_argument("--quiet", action="store_true", help="no progress")
     v.set_defaults(func=_cmd_validate)
+
+    k = sub.add_parser("cases", parents=[debug], help="list the cases shipped with demps",
+                       description="List the cases shipped with demps: `demps run NAME` runs "
+                                   "one from any folder; `demps show-defaults` or a copy of "
+                                   "one (its path is shown) starts a case of your own.")
+    k.set_defaults(func=_cmd_cases)
 
     i = sub.add_parser("info", parents=[debug], help="summary of a run directory",
                        description="Summarise a run directory: case, version, status and "
@@ -206,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(args) -> int:
-    case = load_case(args.case).with_overrides(end=args.end, directory=args.out)
+    case = load_case(resolve_case(args.case)).with_overrides(end=args.end, directory=args.out)
     run_case(case, threads=args.threads, progress=not args.quiet, quiet=args.quiet)
     return EXIT_OK
 
@@ -223,7 +237,7 @@ def _cmd_compare(args) -> int:
     if bad or not models:
         raise CaseError("--models", None, args.models,
                         f"must be a comma list of {', '.join(frameworks.SOLID)}")
-    case = load_case(args.case).with_overrides(end=args.end)
+    case = load_case(resolve_case(args.case)).with_overrides(end=args.end)
     out = Path(args.out) if args.out else Path("runs") / f"{case.name}_compare"
     result = compare(case, models, out, threads=args.threads, progress=not args.quiet,
                      quiet=args.quiet)
@@ -241,10 +255,11 @@ def _cmd_plot(args) -> int:
         return _plot_contacts(args)
     if args.movie:
         mp4 = movie_run(args.run, color=args.color, frames=args.frames, out_dir=args.out,
-                        fps=args.fps)
+                        fps=args.fps, quiet=args.quiet)
         print(f"demps: wrote {mp4}")
         return EXIT_OK
-    written = plot_run(args.run, color=args.color, frames=args.frames, out_dir=args.out)
+    written = plot_run(args.run, color=args.color, frames=args.frames, out_dir=args.out,
+                       quiet=args.quiet)
     if written:
         print(f"demps: wrote {len(written)} PNG file(s) to {written[0].parent}")
     return EXIT_OK
@@ -274,96 +289,22 @@ def _plot_contacts(args) -> int:
 
 def _cmd_validate(args) -> int:
     schemes = [x.strip() for x in args.schemes.split(",") if x.strip()]
-    doc = Path(args.doc)
-    if args.name in ("hydrostatic", "all"):
-        results = []
-        for path in ("cases/hydrostatic_2d.toml", "cases/hydrostatic_3d.toml"):
-            for scheme in schemes:
-                case = hydrostatic.with_scheme(load_case(path).with_overrides(end=args.end), scheme)
-                res = hydrostatic.measure(case, threads=args.threads)
-                hydrostatic.plot(res, args.out)
-                results.append(res)
-                print(f"demps: {res.case} ({scheme}): pressure L2 error {100 * res.rel_l2_error:.2f} %, "
-                      f"bottom {res.bottom_pressure_ratio:.3f}, rms speed {res.max_rms_speed:.3f} m/s")
-        dam_break.write_section(doc, "hydrostatic", hydrostatic.table(results))
-    if args.name in ("rest", "all"):
-        results = []
-        for scheme in schemes:
-            case = hydrostatic.with_scheme(
-                load_case("cases/hydrostatic_2d.toml").with_overrides(end=args.end or 20.0), scheme)
-            res = hydrostatic.rest(case, threads=args.threads)
-            results.append(res)
-            print(f"demps: at rest ({scheme}): largest speed {max(res.max_speed):.3f} m/s, "
-                  f"wall passes {res.wall_passes}")
-        hydrostatic.rest_plot(results, args.out)
-        dam_break.write_section(doc, "rest", hydrostatic.rest_table(results))
-    if args.name in ("pressure_noise", "all"):
-        end = args.end or pressure_noise.END
-        results = []
-        for label, scheme in pressure_noise.variants():
-            for dt in pressure_noise.TIME_STEPS:
-                case = pressure_noise.still_tank("cases/hydrostatic_2d.toml", scheme, dt, end)
-                res = pressure_noise.measure(case, label, settle=end / 2, threads=args.threads)
-                results.append(res)
-                print(f"demps: pressure noise ({label}, dt = {dt:g} s): p <= 0 {100 * res.nonpositive_fraction:.2f} %, "
-                      f"step mean within {100 * res.mean_max_deviation:.1f} % of rho g h")
-        dam_break.write_section(doc, "pressure_noise", pressure_noise.table(results))
-    if args.name in ("dam_break", "all"):
-        results = []
-        for n in _resolutions(args.resolutions or "25,50,100"):
-            for scheme in schemes:
-                case = dam_break.case_for("cases/dam_break.toml", scheme, n, end=0.6)
-                res = dam_break.measure(case, threads=args.threads)
-                results.append(res)
-                print(f"demps: dam break ({scheme}, a/l0 = {n}): front deviation "
-                      f"{100 * res.front_mean_deviation:.1f} %, wall passes {res.wall_passes}")
-        dam_break.plot(results, args.out)
-        dam_break.write_section(doc, "dam_break", dam_break.table(results))
-    if args.name in ("pressure", "all"):
-        results = []
-        # --resolutions are a/l0 of the dam break under "all", H/l0 here only
-        # when asked for by name.
-        given = args.resolutions if args.name == "pressure" else None
-        for n in _resolutions(given or "30,60"):
-            for scheme in schemes:
-                case = pressure.case_for("cases/lobovsky_dam_break.toml", scheme, n)
-                res = pressure.measure(case, threads=args.threads)
-                results.append(res)
-                for s in res.sensors:
-                    print(f"demps: wall pressure ({scheme}, H/l0 = {n}), sensor {s.sensor[1:]}: "
-                          f"impact T {s.impact:.3f} ({s.impact_measured:.3f} measured), peak "
-                          f"{s.peak:.2f} ({s.peak_measured:.2f}), plateau {s.plateau:.3f} "
-                          f"({s.plateau_measured:.3f}), exact zeros while wet "
-                          f"{100 * s.zero_average:.1f} %")
-        pressure.plot(results, args.out)
-        dam_break.write_section(doc, "pressure", pressure.table(results))
-        for line in pressure.misses(results):
-            print(f"demps: target missed: {line}")
-    if args.name in ("solids", "all"):
-        results = []
-        for scheme in schemes:
-            for build, sizes, kw in ((solids.falling_case, solids.FALLING_L0, [{}]),
-                                     (solids.floating_case, solids.FLOATING_L0,
-                                      [{"gap": 0}, {"gap": 1}])):
-                for fine, l0 in enumerate(sizes[:1] if args.coarse else sizes):
-                    # A block on the floor does not move (docs/physics.md
-                    # §16.3): its start is shown at the coarse size only.
-                    for k in [k for k in kw if not (fine and k.get("gap") == 0)]:
-                        case, setup = build(l0, scheme, **k)
-                        res = solids.measure(case, setup, threads=args.threads)
-                        results.append(res)
-                        print(f"demps: {solids.summary(res)}")
-        solids.plot(results, args.out)
-        dam_break.write_section(doc, "solids", solids.table(results))
-    print(f"demps: wrote figures to {args.out} and tables to {doc}")
+    suite.run(args.name, schemes=schemes, resolutions=args.resolutions, coarse=args.coarse,
+              end=args.end, out=args.out, doc=args.doc, threads=args.threads, quiet=args.quiet)
     return EXIT_OK
 
 
-def _resolutions(text: str) -> list[int]:
-    try:
-        return [int(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise CaseError("--resolutions", None, text, "must be a comma list of integers") from None
+def _cmd_cases(args) -> int:
+    """One line per shipped case: name, dimension, framework, description."""
+    rows = []
+    for name in case_names():
+        case = load_case(case_path(name))
+        rows.append((name, f"{case.dim}D", case.framework, case.description or ""))
+    width = max(len(r[0]) for r in rows)
+    for name, dim, framework, description in rows:
+        print(f"{name:<{width}}  {dim}  {framework:<9}  {description}")
+    print(f"(files in {cases_dir()}; run one with `demps run NAME`)")
+    return EXIT_OK
 
 
 def _cmd_info(args) -> int:

@@ -8,6 +8,11 @@ lowest solid particle reaches the still-water level (depth_below_surface
 >= 0 in solid_metrics.csv), linearly interpolated between the two output
 times around it, and averaged over the runs (the lump falls freely until
 then, the same in every framework).
+
+Progress (stderr, none with quiet): a line as each framework's run starts,
+with the whole comparison's share done and ETA, which each run's progress
+repeats (demps.progress.Overall); the figure says how long it took when
+slow.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from .figures import compare_figure
 from .frameworks import SOLID
 from .orchestrate import run_case
 from .output import RunOutput
+from .progress import Overall, stage
 
 __all__ = ["AFTER_IMPACT", "impact_time", "read_solid_metrics", "metrics_at", "compare"]
 
@@ -62,12 +68,14 @@ def compare(case: Case, models: Sequence[str], out: str | Path, *, threads: int 
     "wall_seconds": {model: s}}."""
     out = Path(out)
     runs, wall = {}, {}
-    for m in models:
+    # The frameworks run the same particles to the same end: equal weights.
+    overall = Overall("compare", [1.0] * len(models), quiet=quiet)
+    for i, m in enumerate(models):
         c = case.with_overrides(framework=m, directory=str(out / m))
-        if not quiet:
-            print(f"demps: compare: {m}", flush=True)
-        r = run_case(c, threads=threads, progress=progress, quiet=quiet)
+        with overall.part(i, f"{m} -> {out / m}"):
+            r = run_case(c, threads=threads, progress=progress, quiet=quiet)
         runs[m], wall[m] = Path(r.out_dir), r.wall_seconds
+    overall.close()
     table = {m: read_solid_metrics(d) for m, d in runs.items()}
     impacts = [impact_time(rows) for rows in table.values()]
     impact = sum(impacts) / len(impacts)
@@ -78,8 +86,9 @@ def compare(case: Case, models: Sequence[str], out: str | Path, *, threads: int 
                          f"(impact at {impact:.4f} s): run them longer (--end)")
     times = [impact + a for a in after]
     png = Path(figure) if figure is not None else out / "fig2_compare.png"
-    compare_figure({m: runs[m] for m in models}, times, png,
-                   labels=[f"impact + {a:.2f} s" for a in after])
+    with stage(f"drawing {png}", announce=not quiet, quiet=quiet):
+        compare_figure({m: runs[m] for m in models}, times, png,
+                       labels=[f"impact + {a:.2f} s" for a in after])
     return {"figure": png, "impact": impact, "times": times, "after": after, "runs": runs,
             "metrics": {m: [metrics_at(table[m], t) for t in times] for m in models},
             "wall_seconds": wall}

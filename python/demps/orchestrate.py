@@ -17,6 +17,7 @@ from .case import Case
 from .checkpoint import CHECKPOINT_DIR, CheckpointError, latest_checkpoint, read_checkpoint
 from .dem_simulation import DemSimulation
 from .frameworks import Engine
+from .progress import setup_stage
 from .runner import RunResult, run
 from .simulation import CoreRun, Simulation
 
@@ -36,8 +37,11 @@ def open_simulation(case: Case, *, threads: int | None = None) -> CoreRun:
 
 def run_case(case: Case, *, threads: int | None = None, progress: bool = True,
              quiet: bool = False) -> RunResult:
-    """Run `case` to its time.end into its output.directory (`demps run`)."""
-    return open_simulation(case, threads=threads).run(progress=progress, quiet=quiet)
+    """Run `case` to its time.end into its output.directory (`demps run`);
+    a big case's set-up says when it starts and how long it took."""
+    with setup_stage(case.name, case.estimated_particles, quiet=quiet):
+        sim = open_simulation(case, threads=threads)
+    return sim.run(progress=progress, quiet=quiet)
 
 
 def resume_run(run_dir: str | Path, *, checkpoint: str | Path | None = None,
@@ -61,7 +65,8 @@ def resume_run(run_dir: str | Path, *, checkpoint: str | Path | None = None,
                               f"{end:.6g} s is not after it (give a later --end)")
     case = Case.from_dict(ck.case, source=ck.case_source or str(path))
     case = case.with_overrides(end=end, directory=str(run_dir))
-    sim = open_simulation(case, threads=threads)
+    with setup_stage(case.name, case.estimated_particles, quiet=quiet):
+        sim = open_simulation(case, threads=threads)
     try:
         sim.restore({"core": ck.state, "front": ck.front})
     except ValueError as e:

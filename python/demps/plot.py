@@ -9,6 +9,9 @@ the layer nearest the tank's middle along y, x against z.
 
 `plot_probes` draws the per-step records instead: every column of
 probes.csv and bodies.csv against time.
+
+Progress (stderr; none with quiet): the frames read, then the frames drawn
+or encoded, with elapsed time and ETA (demps.progress.make_counter).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 
 from .geometry import KIND_DUMMY, KIND_FLUID, KIND_SOLID, KIND_WALL
 from .output import RunOutput, VtuFrame, read_pvd, read_vtu
+from .progress import make_counter
 
 __all__ = ["COLORS", "find_frames", "select_frames", "plot_run", "movie_run", "plot_probes"]
 
@@ -91,9 +95,22 @@ def _values(frame: VtuFrame, color: str, path: Path) -> np.ndarray | None:
     return None
 
 
-def _frames(run: str | Path, color: str | None, frames: str, dpi: int):
-    """(color, generator of (frame index, matplotlib figure)) of the selected
-    frames, all drawn on one window and one colour scale."""
+def _read_frames(entries: list, idx: list[int], quiet: bool) -> list:
+    """[(index, time, path, frame)] of the selected frames, counted as read."""
+    counter = make_counter(len(idx), "reading frames", quiet=quiet)
+    loaded = []
+    for i in idx:
+        loaded.append((i, entries[i][0], entries[i][1], read_vtu(entries[i][1])))
+        counter.advance()
+    counter.close()
+    return loaded
+
+
+def _frames(run: str | Path, color: str | None, frames: str, dpi: int, quiet: bool = False,
+            doing: str = "drawing frames"):
+    """(run directory, color, generator of (frame index, matplotlib figure))
+    of the selected frames, all drawn on one window and one colour scale;
+    the generator counts the frames as `doing` once each is used."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -107,7 +124,7 @@ def _frames(run: str | Path, color: str | None, frames: str, dpi: int):
         color = "pressure" if "pressure" in read_vtu(entries[idx[0]][1]).point_data else "speed"
     case = _run_info(run_dir).get("case", {})
 
-    loaded = [(i, entries[i][0], entries[i][1], read_vtu(entries[i][1])) for i in idx]
+    loaded = _read_frames(entries, idx, quiet)
     dim = case.get("case", {}).get("dim") or (
         2 if all(np.all(f.points[:, 2] == 0) for *_, f in loaded) else 3)
     l0 = case.get("particles", {}).get("l0") or _estimate_l0(loaded[0][3].points, dim)
@@ -131,23 +148,29 @@ def _frames(run: str | Path, color: str | None, frames: str, dpi: int):
     title = case.get("case", {}).get("name")
 
     def figures():
-        for i, t, path, f in loaded:
-            fig = _draw(plt, f, path, color, vrange, box, vaxis, l0, dpi,
-                        f"t = {t:.4f} s" + (f"  ({title})" if title else ""))
-            try:
-                yield i, fig
-            finally:
-                plt.close(fig)
+        counter = make_counter(len(loaded), doing, quiet=quiet)
+        try:
+            for i, t, path, f in loaded:
+                fig = _draw(plt, f, path, color, vrange, box, vaxis, l0, dpi,
+                            f"t = {t:.4f} s" + (f"  ({title})" if title else ""))
+                try:
+                    yield i, fig
+                finally:
+                    plt.close(fig)
+                counter.advance()  # after the caller saved or encoded it
+        finally:
+            counter.close()
 
     return run_dir, color, figures()
 
 
 def plot_run(run: str | Path, color: str | None = None, frames: str = "all",
-             out_dir: str | Path | None = None, dpi: int = 150) -> list[Path]:
+             out_dir: str | Path | None = None, dpi: int = 150,
+             quiet: bool = False) -> list[Path]:
     """Write one PNG per selected frame (RUN/plots/<color>_<frame>.png by
     default); returns their paths. color None: pressure where the frames
-    have it (MPS runs), speed otherwise (DEM runs)."""
-    run_dir, color, figures = _frames(run, color, frames, dpi)
+    have it (MPS runs), speed otherwise (DEM runs). quiet: no progress."""
+    run_dir, color, figures = _frames(run, color, frames, dpi, quiet)
     out = Path(out_dir) if out_dir is not None else run_dir / "plots"
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -227,14 +250,15 @@ def plot_probes(run: str | Path, out_dir: str | Path | None = None, dpi: int = 1
 
 
 def movie_run(run: str | Path, color: str | None = None, frames: str = "all",
-              out_dir: str | Path | None = None, fps: float = 10.0, dpi: int = 100) -> Path:
+              out_dir: str | Path | None = None, fps: float = 10.0, dpi: int = 100,
+              quiet: bool = False) -> Path:
     """Encode the selected frames as one MP4 (H.264 where the encoder is
     there, MPEG-4 part 2 otherwise), RUN/plots/<color>.mp4 by default, with
-    PyAV (FFmpeg); returns its path."""
+    PyAV (FFmpeg); returns its path. quiet: no progress."""
     import av
     from fractions import Fraction
 
-    run_dir, color, figures = _frames(run, color, frames, dpi)
+    run_dir, color, figures = _frames(run, color, frames, dpi, quiet, "encoding frames")
     out = Path(out_dir) if out_dir is not None else run_dir / "plots"
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{color}.mp4"

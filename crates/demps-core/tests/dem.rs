@@ -1,8 +1,8 @@
 //! The DEM against analytic results and conservation laws (issue: DEM).
 //!
-//! The analytic values are the closed forms behind the shared reference
-//! tables (`reference/validation/dem_*.csv`); `reference_tables_match_the_
-//! closed_forms` checks the two agree when the tables are present.
+//! The analytic values are the closed forms behind the reference tables
+//! shipped with the Python package (`python/demps/validation/data/dem_*.csv`);
+//! `reference_tables_match_the_closed_forms` checks the two agree.
 
 use demps_core::dem::{ContactMaterial, Dem, DemParams, Grains, Plane, WallDisks};
 use demps_core::Vector;

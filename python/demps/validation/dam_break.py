@@ -1,7 +1,7 @@
 """Dam break against Martin & Moyce (1952), as in Koshizuka & Oka (1996).
 
 A water column a wide and 2a high collapses in a tank 4a long. Compared
-with the measurements (shared reference data, n² = 2):
+with the measurements (validation/data/, n² = 2):
 
 * surge front Z = x_front / a against T = t sqrt(2 g / a) (Table 2);
 * residual column height H = h / (2a) at the back wall against
@@ -29,12 +29,14 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import asdict, dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from ..case import Case, load_case
 from ..geometry import KIND_FLUID, KIND_WALL
+from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
 
 MIN_NEIGHBOURS = 3
@@ -47,9 +49,10 @@ def _read_reference(path: Path) -> np.ndarray:
 
 
 def reference_dir() -> Path:
-    """The measurements demps validates against, shipped with the package
-    (validation/data/, each file with its source in its header)."""
-    return Path(__file__).resolve().parent / "data"
+    """The measurements demps validates against, shipped inside the package
+    (demps/validation/data/, each file with its source in its header): the
+    only place `demps validate` reads reference data from."""
+    return Path(str(resources.files("demps.validation").joinpath("data")))
 
 
 @dataclass
@@ -116,7 +119,9 @@ def inside_walls(x: np.ndarray, case: Case, l0: float) -> np.ndarray:
 
 
 def measure(case: Case, *, sample: float = 0.005, snapshot_T=(1.0, 2.0, 3.0),
-            threads: int | None = None) -> DamBreakResult:
+            threads: int | None = None, quiet: bool = False) -> DamBreakResult:
+    """Run `case` to its end and measure it (the module docstring); progress
+    on stderr unless quiet."""
     import time as _time
 
     block = case.blocks[0]
@@ -125,7 +130,9 @@ def measure(case: Case, *, sample: float = 0.005, snapshot_T=(1.0, 2.0, 3.0),
     x_far = case.tank.max[0]
     g = float(np.linalg.norm(case.gravity))
     l0 = case.l0
-    sim = Simulation.from_case(case, threads=threads)
+    with setup_stage(case.name, case.estimated_particles, quiet=quiet):
+        sim = Simulation.from_case(case, threads=threads)
+    reporter = make_reporter(sim.time, case.time.end, quiet=quiet)
     kind0 = sim.kind()
     n_fluid0 = int(np.count_nonzero(kind0 == KIND_FLUID))
     pos0 = sim.positions()
@@ -142,6 +149,7 @@ def measure(case: Case, *, sample: float = 0.005, snapshot_T=(1.0, 2.0, 3.0),
     while t < case.time.end - 1e-12:
         t = min(case.time.end, t + sample)
         s = sim.advance(t)
+        reporter.update(sim.time, s, sim.step_count)
         res.steps += s["steps"]
         kind = sim.kind()
         fl = kind == KIND_FLUID
@@ -166,6 +174,7 @@ def measure(case: Case, *, sample: float = 0.005, snapshot_T=(1.0, 2.0, 3.0),
         res.wall_pressure.append(pw)
         while wanted_T and T >= wanted_T[0] - 1e-9:
             res.snapshots[f"{wanted_T.pop(0):g}"] = x.tolist()
+    reporter.close()
     res.wall_seconds = _time.perf_counter() - t0
     res.lost = int(np.count_nonzero(sim.kind() == 3))
     Tm, Zm = _reference_front()

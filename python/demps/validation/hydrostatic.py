@@ -27,6 +27,7 @@ import numpy as np
 
 from ..case import Case
 from ..geometry import KIND_FLUID
+from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
 
 
@@ -61,11 +62,14 @@ class HydrostaticResult:
 
 
 def measure(case: Case, *, settle: float | None = None, sample: float = 0.01,
-            threads: int | None = None) -> HydrostaticResult:
-    """Run `case` to its end time and measure it (see the module docstring)."""
+            threads: int | None = None, quiet: bool = False) -> HydrostaticResult:
+    """Run `case` to its end time and measure it (see the module docstring);
+    progress on stderr unless quiet."""
     end = case.time.end
     settle = end / 2 if settle is None else settle
-    sim = Simulation.from_case(case, threads=threads)
+    with setup_stage(case.name, case.estimated_particles, quiet=quiet):
+        sim = Simulation.from_case(case, threads=threads)
+    reporter = make_reporter(sim.time, end, quiet=quiet)
     fluid = sim.kind() == KIND_FLUID
     up = case.dim - 1
     x0 = sim.positions()[fluid]
@@ -82,6 +86,7 @@ def measure(case: Case, *, settle: float | None = None, sample: float = 0.01,
     while t < end - 1e-12:
         t = min(end, t + sample)
         s = sim.advance(t)
+        reporter.update(sim.time, s, sim.step_count)
         max_it = max(max_it, s["ppe_iterations_max"])
         r = sim.positions()[fluid]
         u = sim.velocities()[fluid]
@@ -101,6 +106,7 @@ def measure(case: Case, *, settle: float | None = None, sample: float = 0.01,
         bottom.append(float(means[0]))
         if sim.time >= settle - 1e-12:
             samples.append(means)
+    reporter.close()
     a = np.array(samples)
     z = (np.arange(nb) + 0.5) * case.l0
     exact = rho * g * (depth - z)
@@ -179,10 +185,10 @@ def table(results: list[HydrostaticResult]) -> str:
 REST_WINDOWS = ((0.0, 1.0), (1.0, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0))
 
 
-def rest(case: Case, *, threads: int | None = None) -> HydrostaticResult:
+def rest(case: Case, *, threads: int | None = None, quiet: bool = False) -> HydrostaticResult:
     """The tank of `case` run to its end (20 s for the long run), sampled
     every 0.02 s; the speeds are in `max_speed` and `rms_speed`."""
-    return measure(case, settle=1.0, sample=0.02, threads=threads)
+    return measure(case, settle=1.0, sample=0.02, threads=threads, quiet=quiet)
 
 
 def window(res: HydrostaticResult, a: float, b: float) -> tuple[float, float]:

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from ..case import Case, CaseError
+from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
 from .dam_break import _read_reference, reference_dir
 
@@ -128,15 +129,20 @@ def case_for(path: str | Path, scheme: str, resolution: int, end: float | None =
     return Case.from_dict(d, source=str(path))
 
 
-def run_probes(case: Case, threads: int | None = None) -> tuple[dict[str, np.ndarray], Simulation, float]:
+def run_probes(case: Case, threads: int | None = None, quiet: bool = False
+               ) -> tuple[dict[str, np.ndarray], Simulation, float]:
     """Run `case` to its end reading its probes after every step: {column:
-    values}, the simulation and the wall time."""
-    sim = Simulation.from_case(case, threads=threads)
+    values}, the simulation and the wall time; progress unless quiet."""
+    with setup_stage(case.name, case.estimated_particles, quiet=quiet):
+        sim = Simulation.from_case(case, threads=threads)
+    reporter = make_reporter(sim.time, case.time.end, quiet=quiet)
     rows = []
     t0 = _time.perf_counter()
     while sim.time < case.time.end - 1e-9 * sim.dt:
-        sim.advance(case.time.end, max_wall_seconds=5.0)
+        s = sim.advance(case.time.end, max_wall_seconds=5.0)
+        reporter.update(sim.time, s, sim.step_count)
         rows.append(sim.take_probe_rows())
+    reporter.close()
     wall = _time.perf_counter() - t0
     data = np.vstack(rows)
     return {c: data[:, k] for k, c in enumerate(sim.probe_columns)}, sim, wall
@@ -183,8 +189,8 @@ def sensor_result(sensor: str, T: np.ndarray, p: np.ndarray, p_nearest: np.ndarr
         dry=frac(np.isnan(p)))
 
 
-def measure(case: Case, threads: int | None = None) -> PressureResult:
-    data, sim, wall = run_probes(case, threads=threads)
+def measure(case: Case, threads: int | None = None, quiet: bool = False) -> PressureResult:
+    data, sim, wall = run_probes(case, threads=threads, quiet=quiet)
     block = case.blocks[0]
     H = block.max[-1] - block.min[-1]
     g = float(np.linalg.norm(case.gravity))

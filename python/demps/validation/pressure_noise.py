@@ -20,14 +20,20 @@ source reads the same at both (docs/physics.md §14.9).
 from __future__ import annotations
 
 import math
-import tomllib
+import time as _time
 from dataclasses import dataclass
 from pathlib import Path
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 
 import numpy as np
 
 from ..case import Case
 from ..geometry import KIND_FLUID
+from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
 
 #: The time steps of the table [s]: the case's own 1e-3 s is the stability
@@ -65,11 +71,32 @@ def still_tank(path: str | Path, scheme: dict, dt: float, end: float) -> Case:
     return Case.from_dict(d, source=str(path))
 
 
+class _StepTally:
+    """Steps taken one by one, reported like an `advance` chunk about twice
+    a second (a report per step would cost more than a small tank's step)."""
+
+    PERIOD = 0.5  # s of wall time between reports
+
+    def __init__(self):
+        self._t0, self._steps = _time.perf_counter(), 0
+
+    def step(self, sim, stats: dict, reporter) -> None:
+        self._steps += 1
+        wall = _time.perf_counter() - self._t0
+        if wall >= self.PERIOD:
+            reporter.update(sim.time, {"last": stats, "steps": self._steps, "wall_seconds": wall},
+                            sim.step_count)
+            self._t0, self._steps = _time.perf_counter(), 0
+
+
 def measure(case: Case, label: str, *, settle: float, depth_l0: float = 3.0,
-            threads: int | None = None) -> NoiseResult:
+            threads: int | None = None, quiet: bool = False) -> NoiseResult:
     """Run `case` step by step to its end and sample every step after
-    `settle` (see the module docstring)."""
-    sim = Simulation.from_case(case, threads=threads)
+    `settle` (see the module docstring); progress unless quiet."""
+    with setup_stage(case.name, case.estimated_particles, quiet=quiet):
+        sim = Simulation.from_case(case, threads=threads)
+    reporter = make_reporter(sim.time, case.time.end, quiet=quiet)
+    tally = _StepTally()
     fluid = sim.kind() == KIND_FLUID
     up = case.dim - 1
     rho = sim.density()[fluid]
@@ -81,6 +108,7 @@ def measure(case: Case, label: str, *, settle: float, depth_l0: float = 3.0,
     while sim.time < end - 0.5 * dt:
         s = sim.step()
         steps += 1
+        tally.step(sim, s, reporter)
         if sim.time < settle - 1e-12:
             continue
         h = level - sim.positions()[fluid][:, up]
@@ -90,6 +118,7 @@ def measure(case: Case, label: str, *, settle: float, depth_l0: float = 3.0,
         count += p.size
         ratios.append(float(p.mean() / (rho[deep] * g * h[deep]).mean()))
         iters.append(int(s["ppe_iterations"]))
+    reporter.close()
     dev = np.array(ratios) - 1.0
     return NoiseResult(
         label=label, dt=dt, end=end, settle=settle, steps=steps, samples=count,

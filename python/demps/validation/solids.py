@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ..case import Case
+from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
 from .dam_break import _read_reference, reference_dir
 
@@ -141,18 +142,24 @@ class SolidResult:
     period: float = float("nan")
 
 
-def trajectory(case: Case, *, threads: int | None = None) -> tuple[np.ndarray, np.ndarray, int, float]:
-    """The first body's centroid height every SAMPLE s to the case's end."""
+def trajectory(case: Case, *, threads: int | None = None, quiet: bool = False
+               ) -> tuple[np.ndarray, np.ndarray, int, float]:
+    """The first body's centroid height every SAMPLE s to the case's end
+    (progress unless quiet)."""
     import time as _time
-    sim = Simulation.from_case(case, threads=threads)
+    with setup_stage(case.name, case.estimated_particles, quiet=quiet):
+        sim = Simulation.from_case(case, threads=threads)
+    reporter = make_reporter(sim.time, case.time.end, quiet=quiet)
     t, y = [0.0], [sim.core.rigid_bodies()[0]["centroid"][1]]
     start = _time.perf_counter()
     k = 0
     while sim.time < case.time.end - 1e-9:
         k += 1
-        sim.advance(min(case.time.end, k * SAMPLE))
+        s = sim.advance(min(case.time.end, k * SAMPLE))
+        reporter.update(sim.time, s, sim.step_count)
         t.append(sim.time)
         y.append(sim.core.rigid_bodies()[0]["centroid"][1])
+    reporter.close()
     return np.array(t), np.array(y), sim.num_particles, _time.perf_counter() - start
 
 
@@ -196,8 +203,9 @@ def floating_metrics(t: np.ndarray, y: np.ndarray, t_end: float) -> dict:
     return out
 
 
-def measure(case: Case, setup: Setup, *, threads: int | None = None) -> SolidResult:
-    t, y, n, wall = trajectory(case, threads=threads)
+def measure(case: Case, setup: Setup, *, threads: int | None = None,
+            quiet: bool = False) -> SolidResult:
+    t, y, n, wall = trajectory(case, threads=threads, quiet=quiet)
     res = SolidResult(setup, particles=n, wall_seconds=wall, t=t.tolist(), y=y.tolist())
     if setup.experiment == "falling":
         te, ye = reference(FALLING_DATA)

@@ -1,0 +1,234 @@
+"""`demps validate`: the validation runs, one after another, with the
+progress of the whole.
+
+Each section (hydrostatic, rest, pressure_noise, dam_break, pressure,
+solids) is a list of sub-runs, one per shipped case variant (scheme,
+resolution, time step, experiment), and a finish that draws its figures
+and rewrites its table in the markdown file. The sub-runs are planned
+first, so that the progress can say "sub-run 3 of 12" and an ETA for the
+whole (demps.progress.Overall): each is weighted by its particles times its
+steps, end / dt (the core's cost per particle-step stays within about 2x
+from 7 000 to 640 000 particles, 2D and 3D alike: docs/performance.md),
+and each prints its own progress over simulated time with the whole's
+share and ETA at the end.
+
+Every case comes from the package (demps.shipped), every measurement from
+validation/data/ (dam_break.reference_dir), so this runs from any folder;
+the figures and the markdown file go where `out` and `doc` say (relative
+to the working directory).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from ..case import Case, CaseError, load_case
+from ..geometry import build_particles
+from ..progress import Overall
+from ..shipped import case_path
+from . import dam_break, hydrostatic, pressure, pressure_noise, solids
+
+__all__ = ["SECTIONS", "Job", "Section", "plan", "cost", "run"]
+
+#: The sections in the order `demps validate all` runs them.
+SECTIONS = ("hydrostatic", "rest", "pressure_noise", "dam_break", "pressure", "solids")
+
+
+@dataclass
+class Job:
+    """One sub-run: its title in the progress, its case (for its weight) and
+    `run`, which measures it, prints its result line and returns the result."""
+    title: str
+    case: Case
+    run: Callable[[], object]
+
+
+@dataclass
+class Section:
+    name: str
+    jobs: list[Job]
+    #: Draws the figures and writes the table from the jobs' results.
+    finish: Callable[[list], None]
+
+
+def shipped(name: str) -> Path:
+    """A shipped case's file (the validation cases always ship)."""
+    path = case_path(name)
+    if path is None:  # pragma: no cover - a packaging error
+        raise FileNotFoundError(f"shipped case {name!r} is missing from the installed package")
+    return path
+
+
+def cost(case: Case) -> float:
+    """A sub-run's weight: particles x steps (end / dt)."""
+    return float(build_particles(case).n) * case.time.end / case.time.dt
+
+
+def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: bool,
+         end: float | None, out: str | Path, doc: Path, threads: int | None,
+         quiet: bool) -> list[Section]:
+    """The sections of `demps validate NAME` ("all": every one), planned."""
+    kw = {"threads": threads, "quiet": quiet}
+    sections = []
+
+    def want(section: str) -> bool:
+        return name in (section, "all")
+
+    if want("hydrostatic"):
+        jobs = []
+        for case_name in ("hydrostatic_2d", "hydrostatic_3d"):
+            for scheme in schemes:
+                case = hydrostatic.with_scheme(
+                    load_case(shipped(case_name)).with_overrides(end=end), scheme)
+
+                def measure(case=case, scheme=scheme):
+                    res = hydrostatic.measure(case, **kw)
+                    hydrostatic.plot(res, out)
+                    print(f"demps: {res.case} ({scheme}): pressure L2 error "
+                          f"{100 * res.rel_l2_error:.2f} %, bottom {res.bottom_pressure_ratio:.3f}, "
+                          f"rms speed {res.max_rms_speed:.3f} m/s", flush=True)
+                    return res
+                jobs.append(Job(f"hydrostatic: {case_name} ({scheme})", case, measure))
+        sections.append(Section("hydrostatic", jobs, lambda results: dam_break.write_section(
+            doc, "hydrostatic", hydrostatic.table(results))))
+
+    if want("rest"):
+        jobs = []
+        for scheme in schemes:
+            case = hydrostatic.with_scheme(
+                load_case(shipped("hydrostatic_2d")).with_overrides(end=end or 20.0), scheme)
+
+            def measure(case=case, scheme=scheme):
+                res = hydrostatic.rest(case, **kw)
+                print(f"demps: at rest ({scheme}): largest speed {max(res.max_speed):.3f} m/s, "
+                      f"wall passes {res.wall_passes}", flush=True)
+                return res
+            jobs.append(Job(f"at rest: hydrostatic_2d ({scheme})", case, measure))
+
+        def finish(results):
+            hydrostatic.rest_plot(results, out)
+            dam_break.write_section(doc, "rest", hydrostatic.rest_table(results))
+        sections.append(Section("rest", jobs, finish))
+
+    if want("pressure_noise"):
+        jobs = []
+        noise_end = end or pressure_noise.END
+        for label, scheme in pressure_noise.variants():
+            for dt in pressure_noise.TIME_STEPS:
+                case = pressure_noise.still_tank(shipped("hydrostatic_2d"), scheme, dt, noise_end)
+
+                def measure(case=case, label=label, dt=dt):
+                    res = pressure_noise.measure(case, label, settle=noise_end / 2, **kw)
+                    print(f"demps: pressure noise ({label}, dt = {dt:g} s): p <= 0 "
+                          f"{100 * res.nonpositive_fraction:.2f} %, step mean within "
+                          f"{100 * res.mean_max_deviation:.1f} % of rho g h", flush=True)
+                    return res
+                jobs.append(Job(f"pressure noise: {label}, dt = {dt:g} s", case, measure))
+        sections.append(Section("pressure_noise", jobs, lambda results: dam_break.write_section(
+            doc, "pressure_noise", pressure_noise.table(results))))
+
+    if want("dam_break"):
+        jobs = []
+        for n in _resolutions(resolutions or "25,50,100"):
+            for scheme in schemes:
+                case = dam_break.case_for(shipped("dam_break"), scheme, n, end=0.6)
+
+                def measure(case=case, scheme=scheme, n=n):
+                    res = dam_break.measure(case, **kw)
+                    print(f"demps: dam break ({scheme}, a/l0 = {n}): front deviation "
+                          f"{100 * res.front_mean_deviation:.1f} %, wall passes {res.wall_passes}",
+                          flush=True)
+                    return res
+                jobs.append(Job(f"dam break: {scheme}, a/l0 = {n}", case, measure))
+
+        def finish(results):
+            dam_break.plot(results, out)
+            dam_break.write_section(doc, "dam_break", dam_break.table(results))
+        sections.append(Section("dam_break", jobs, finish))
+
+    if want("pressure"):
+        jobs = []
+        # --resolutions are a/l0 of the dam break under "all", H/l0 here only
+        # when asked for by name.
+        given = resolutions if name == "pressure" else None
+        for n in _resolutions(given or "30,60"):
+            for scheme in schemes:
+                case = pressure.case_for(shipped("lobovsky_dam_break"), scheme, n)
+
+                def measure(case=case, scheme=scheme, n=n):
+                    res = pressure.measure(case, **kw)
+                    for s in res.sensors:
+                        print(f"demps: wall pressure ({scheme}, H/l0 = {n}), sensor {s.sensor[1:]}: "
+                              f"impact T {s.impact:.3f} ({s.impact_measured:.3f} measured), peak "
+                              f"{s.peak:.2f} ({s.peak_measured:.2f}), plateau {s.plateau:.3f} "
+                              f"({s.plateau_measured:.3f}), exact zeros while wet "
+                              f"{100 * s.zero_average:.1f} %", flush=True)
+                    return res
+                jobs.append(Job(f"wall pressure: {scheme}, H/l0 = {n}", case, measure))
+
+        def finish(results):
+            pressure.plot(results, out)
+            dam_break.write_section(doc, "pressure", pressure.table(results))
+            for line in pressure.misses(results):
+                print(f"demps: target missed: {line}")
+        sections.append(Section("pressure", jobs, finish))
+
+    if want("solids"):
+        jobs = []
+        for scheme in schemes:
+            for build, sizes, variants in ((solids.falling_case, solids.FALLING_L0, [{}]),
+                                           (solids.floating_case, solids.FLOATING_L0,
+                                            [{"gap": 0}, {"gap": 1}])):
+                for fine, l0 in enumerate(sizes[:1] if coarse else sizes):
+                    # A block on the floor does not move (docs/physics.md
+                    # §16.3): its start is shown at the coarse size only.
+                    for k in [k for k in variants if not (fine and k.get("gap") == 0)]:
+                        case, setup = build(l0, scheme, **k)
+
+                        def measure(case=case, setup=setup):
+                            res = solids.measure(case, setup, **kw)
+                            print(f"demps: {solids.summary(res)}", flush=True)
+                            return res
+                        jobs.append(Job(f"solids: {case.name} ({scheme}, l0 = {l0:g} m"
+                                        + (f", gap {k['gap']}" if "gap" in k else "") + ")",
+                                        case, measure))
+
+        def finish(results):
+            solids.plot(results, out)
+            dam_break.write_section(doc, "solids", solids.table(results))
+        sections.append(Section("solids", jobs, finish))
+    return sections
+
+
+def run(name: str, *, schemes: Sequence[str], resolutions: str | None = None,
+        coarse: bool = False, end: float | None = None, out: str | Path = "docs/figures",
+        doc: str | Path = "docs/validation.md", threads: int | None = None,
+        quiet: bool = False) -> None:
+    """Plan and run `demps validate NAME`: each section's sub-runs, then its
+    figures (into `out`) and its table (into `doc`, created with its folder
+    when missing)."""
+    doc = Path(doc)
+    sections = plan(name, schemes=schemes, resolutions=resolutions, coarse=coarse, end=end,
+                    out=out, doc=doc, threads=threads, quiet=quiet)
+    jobs = [j for s in sections for j in s.jobs]
+    overall = Overall("validate", [cost(j.case) for j in jobs], quiet=quiet)
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    k = 0
+    for section in sections:
+        results = []
+        for job in section.jobs:
+            with overall.part(k, job.title):
+                results.append(job.run())
+            k += 1
+        section.finish(results)
+    overall.close()
+    print(f"demps: wrote figures to {out} and tables to {doc}")
+
+
+def _resolutions(text: str) -> list[int]:
+    try:
+        return [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise CaseError("--resolutions", None, text, "must be a comma list of integers") from None
