@@ -99,6 +99,11 @@ def test_a_case_by_name_with_or_without_toml(tmp_path, monkeypatch):
     # a path is never taken for a name
     with pytest.raises(FileNotFoundError):
         shipped.resolve_case("sub/mud_drop.toml")
+    # the Python API's names for the same
+    assert demps.shipped_case("mud_drop") == shipped.cases_dir() / "mud_drop.toml"
+    assert demps.shipped_case("no_such_case") is None
+    assert demps.shipped_cases() == shipped.case_names()
+    assert demps.load_case(demps.shipped_case("dam_break")).name == "dam_break"
 
 
 def test_a_path_that_exists_wins_over_a_shipped_name(tmp_path, monkeypatch):

@@ -6,7 +6,7 @@ and writes results. Importing it does not need the compiled core: that is
 loaded when a `Simulation` is built.
 
     import demps
-    case = demps.load_case("cases/dam_break.toml")
+    case = demps.load_case(demps.shipped_case("dam_break"))   # or any case file
     sim = demps.Simulation.from_case(case)
     sim.run(end=0.1)
     print(sim.diagnostics())
@@ -25,10 +25,11 @@ from .native import CoreNotBuiltError, load_core as _load_core
 from .dem_simulation import DemSimulation
 from .simulation import Simulation
 from .orchestrate import open_simulation, resume_run
+from .shipped import case_names as shipped_cases, case_path as shipped_case
 
 __all__ = ["__version__", "Case", "CaseError", "CoreNotBuiltError", "DemSimulation",
            "Simulation", "open_simulation", "resume_run",
-           "SimulationError", "load_case"]
+           "SimulationError", "load_case", "shipped_case", "shipped_cases"]
 
 
 def __getattr__(name):
