@@ -76,6 +76,12 @@ def test_a_long_run_logs_about_a_dozen_lines():
     assert "(100%)" in lines[-1] and "ETA 0.0 s" in lines[-1]
 
 
+def test_a_slow_run_does_not_read_zero_steps_per_second():
+    err = io.StringIO()
+    LineReporter(0.0, 1.0, stream=err).update(0.5, chunk(steps=1, wall=3.0), 1)
+    assert "1 steps, 0.33 steps/s," in err.getvalue()
+
+
 def test_quiet_says_nothing(capsys):
     rep = make_reporter(0.0, 1.0, quiet=True)
     rep.update(1.0, chunk(), 1)

@@ -196,6 +196,12 @@ class Reporter:
         pass
 
 
+def _rate(steps_per_second: float) -> str:
+    """Steps/s to show: whole numbers, two digits below 10 (a big run's
+    0.3 steps/s must not read 0)."""
+    return f"{steps_per_second:.2g}" if steps_per_second < 10 else f"{steps_per_second:.0f}"
+
+
 def _chunk_info(chunk: dict) -> tuple[float, float, int, float]:
     """(steps/s, dt, ppe iterations, courant) of one `advance` summary."""
     last = chunk.get("last") or {}
@@ -220,7 +226,7 @@ class BarReporter(Reporter):
     def update(self, time: float, chunk: dict, total_steps: int) -> None:
         sps, dt, it, c = _chunk_info(chunk)
         whole = _overall_text(self.fraction(time))
-        self.bar.set_postfix_str(f"{sps:.0f} steps/s, dt={dt:.2e}, PPE={it}, C={c:.2f}"
+        self.bar.set_postfix_str(f"{_rate(sps)} steps/s, dt={dt:.2e}, PPE={it}, C={c:.2f}"
                                  + (f" | {whole}" if whole else ""), refresh=False)
         done = min(time - self.t0, self.bar.total)
         self.bar.update(done - self._done)
@@ -248,7 +254,7 @@ class LineReporter(Reporter):
         sps, dt, it, c = _chunk_info(chunk)
         whole = _overall_text(frac)
         print(f"demps: t = {time:.4g}/{self.end:.4g} s ({100 * frac:3.0f}%), "
-              f"{total_steps} steps, {sps:.0f} steps/s, dt = {dt:.2e} s, PPE {it}, "
+              f"{total_steps} steps, {_rate(sps)} steps/s, dt = {dt:.2e} s, PPE {it}, "
               f"C = {c:.2f}, elapsed {format_duration(elapsed)}, ETA {_eta(elapsed, frac)}"
               + (f"; {whole}" if whole else ""),
               file=self.stream, flush=True)
