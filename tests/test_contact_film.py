@@ -18,7 +18,7 @@ L0 = 0.004   # the coarsest lattice that resolves the 24 mm block (6 rows)
 
 
 def _heights(case: Case, times: tuple[float, ...]) -> list[float]:
-    sim = Simulation.from_case(case, threads=1)
+    sim = Simulation.from_case(case)
     out = []
     for t in times:
         sim.advance(t)
@@ -49,14 +49,14 @@ def test_a_heavy_block_on_the_floor_stays():
 
 def test_only_a_dry_contact_is_warned_about():
     wet, _ = solids.floating_case(l0=L0, gap=0, end=0.01)
-    assert Simulation.from_case(wet, threads=1).warnings() == []
+    assert Simulation.from_case(wet).warnings() == []
     d = {"case": {"name": "dry_corner", "dim": 2, "framework": "rigid"}, "particles": {"l0": L0},
          "time": {"end": 0.01, "dt": 1e-4},
          "materials": {"water": {"density": 1000.0, "viscosity": 1e-6}, "block": {"density": 800.0, "phase": "solid"}},
          "geometry": {"tank": {"min": [0, 0], "max": [0.2, 0.2]},
                       "block": [{"material": "water", "min": [0.16, 0], "max": [0.2, 0.04]},
                                 {"material": "block", "min": [0.02, 0], "max": [0.06, 0.02]}]}}
-    warned = Simulation.from_case(Case.from_dict(d, source="dry_corner"), threads=1).warnings()
+    warned = Simulation.from_case(Case.from_dict(d, source="dry_corner")).warnings()
     assert len(warned) == 1 and "no water reaches its contact" in warned[0]
 
 
@@ -81,7 +81,7 @@ def test_a_light_block_in_deep_water_accelerates_as_buoyancy_and_added_mass_say(
                                    {"material": "water", "min": [x0, 0.0], "max": [x0 + w, y0]},
                                    {"material": "water", "min": [x0, y0 + h], "max": [x0 + w, depth]},
                                    {"material": "block", "min": [x0, y0], "max": [x0 + w, y0 + h]}]}
-        t, y, _, _ = solids.trajectory(Case.from_dict(d, source="deep"), threads=1)
+        t, y, _, _ = solids.trajectory(Case.from_dict(d, source="deep"))
         return 2 * np.polyfit(t, y, 2)[0]
     a = acceleration(800.52) - acceleration(1000.0)
     assert 0.5 < a < 0.9, f"a = {a:.3f} m/s^2"
