@@ -213,24 +213,43 @@ def test_resume_refuses_what_it_cannot_continue_with_one_line(tmp_path):
         quiet=True)
     ck = list_checkpoints(run)[-1]
     assert "the end 0.01 s is not after it" in resume(run)
+    # A damaged file is refused by its checksum, naming it.
     with h5py.File(ck, "a") as f:
         del f["state/dem.contact_key"]
-    err = resume(run, "--end", "0.02")
+    err = resume(run, "--from", ck, "--end", "0.02")
+    assert f"{ck}: damaged: its contents do not match their checksum" in err
+    # With the checksum made to fit, the core names the array that is missing.
+    restamp(ck)
+    err = resume(run, "--from", ck, "--end", "0.02")
     assert "checkpoint.dem.contact_key: is missing" in err and str(ck) in err
     # A checkpoint without an attribute, or with a damaged case.
     with h5py.File(ck, "a") as f:
         del f.attrs["kind"]
-    assert "unreadable checkpoint (KeyError" in resume(run, "--end", "0.02")
+    restamp(ck)
+    assert "unreadable checkpoint (KeyError" in resume(run, "--from", ck, "--end", "0.02")
     with h5py.File(ck, "a") as f:
         f.attrs["kind"] = "end"
         del f["case"]
         f["case"] = "{not json"
-    assert "unreadable checkpoint (JSONDecodeError" in resume(run, "--end", "0.02")
+    assert "unreadable checkpoint (JSONDecodeError" in resume(run, "--from", ck, "--end", "0.02")
     # An HDF5 file that is not a checkpoint.
     other = tmp_path / "other.h5"
     with h5py.File(other, "w") as f:
         f["x"] = 1
     assert "not a demps checkpoint" in resume(run, "--from", other, "--end", "0.02")
+
+
+def restamp(path: Path) -> None:
+    """Give a checkpoint edited by a test the checksum of its new contents."""
+    from demps.checkpoint import _checksum
+
+    with h5py.File(path, "a") as f:
+        attrs = {k: v for k, v in f.attrs.items()}
+        case = f["case"][()]
+        case = case.decode() if isinstance(case, bytes) else str(case)
+        state = {k: np.array(v[()]) for k, v in f["state"].items()}
+        groups = [dict(f[g].attrs) if g in f else {} for g in ("front", "run", "outputs")]
+        f.attrs["checksum"] = _checksum(attrs, case, state, *groups)
 
 
 def test_a_checkpoint_write_leaves_the_previous_one_when_it_cannot_finish(tmp_path,
@@ -253,7 +272,7 @@ def test_a_checkpoint_write_leaves_the_previous_one_when_it_cannot_finish(tmp_pa
     assert os.path.getsize(before[0]) > 0
 
 
-def test_a_new_run_in_an_old_run_directory_drops_the_old_checkpoints(tmp_path):
+def test_a_new_run_in_an_old_run_directory_needs_force_and_drops_the_old_checkpoints(tmp_path):
     from demps import open_simulation
 
     run = tmp_path / "r"
@@ -261,8 +280,11 @@ def test_a_new_run_in_an_old_run_directory_drops_the_old_checkpoints(tmp_path):
     open_simulation(long).run(quiet=True)
     assert read_checkpoint(list_checkpoints(run)[-1]).step == 40
     short = case_with_checkpoints("cases/mud_drop.toml", 0, end=0.005, out=run)
-    open_simulation(short).run(quiet=True)
-    assert [read_checkpoint(p).step for p in list_checkpoints(run)] == [20]
+    with pytest.raises(ValueError, match="holds a completed run already"):
+        open_simulation(short).run(quiet=True)
+    open_simulation(short).run(quiet=True, force=True)
+    assert read_checkpoint(list_checkpoints(run)[-1]).step == 20
+    assert all(read_checkpoint(p).step <= 20 for p in list_checkpoints(run))
 
 
 def test_an_interrupt_between_a_chunk_and_its_frame_loses_no_frame(tmp_path, monkeypatch):

@@ -28,7 +28,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("declarations", ("demps.frameworks", "demps.params", "demps.case", "demps.geometry",
                       "demps.reference")),
     ("measures", ("demps.solid_metrics",)),
-    ("storage", ("demps.output", "demps.checkpoint")),
+    ("storage", ("demps.rundir", "demps.output", "demps.checkpoint")),
     ("run loop", ("demps.runner",)),
     ("simulations", ("demps.attachments", "demps.simulation", "demps.dem_simulation")),
     ("analysis", ("demps.plot", "demps.figures", "demps.info", "demps.validation",

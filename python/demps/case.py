@@ -210,6 +210,7 @@ class CheckpointSettings:
     every_steps: int = 0
     every_wall_seconds: float = 600.0
     keep: int = 2
+    at_outputs: bool = True
 
 
 @dataclass(frozen=True)
@@ -378,7 +379,8 @@ class Case:
                        "directory": self.output.directory},
             "checkpoint": {"every_steps": self.checkpoint.every_steps,
                            "every_wall_seconds": self.checkpoint.every_wall_seconds,
-                           "keep": self.checkpoint.keep},
+                           "keep": self.checkpoint.keep,
+                           "at_outputs": self.checkpoint.at_outputs},
             "materials": {m.name: {"density": m.density,
                                    **({} if m.viscosity is None else {"viscosity": m.viscosity}),
                                    "phase": m.phase, **m.contact}

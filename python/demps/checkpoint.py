@@ -2,32 +2,51 @@
 
 A run directory keeps them in ``checkpoints/``::
 
-    checkpoints/step_00001200.h5           periodic, at the end, on Ctrl-C
+    checkpoints/step_00001200.h5           at output times, periodic, at the end, on Ctrl-C
     checkpoints/failure_step_00001234.h5   the state in which a run failed
 
 Layout of a file (open it with h5py to inspect a run)::
 
     /            attrs: format, format_version, demps_version, core_version,
-                        kind (periodic | end | interrupt | failure), time,
-                        step, dt, dim, framework, created, case_source
+                        kind (output | periodic | end | interrupt | failure),
+                        time, step, dt, dim, framework, num_particles,
+                        created, case_source, fingerprint, checksum
     /case        the resolved case as JSON (the run is rebuilt from it)
     /state/...   the core's state arrays (demps_core::state): particles,
                  DEM grains and contact histories, rigid bodies, clock,
                  and the kept AMG hierarchy's schedule with the matrix
                  it was built from (ppe.amg.*)
-    /front       attrs: counters the Python side keeps (broken bonds so far)
+    /front       attrs: counters the Python side keeps (broken bonds so far,
+                 the last step's statistics)
     /run         attrs: end time asked for, steps, PPE totals, wall time,
                  frames written (so a resumed run's run.json continues)
+    /outputs     attrs: what the run directory held when the checkpoint was
+                 taken: `frames`, and the length in bytes of each CSV file
+                 the run appends to (a resume cuts them back to it)
 
 A run is resumed by rebuilding it from /case and giving it /state: nothing
 else enters the next step, so the resumed run repeats the uninterrupted one
 bit for bit. Every file is written under a temporary name, flushed to disk
 and then renamed, so a kill at any instant leaves the previous checkpoint
 complete and readable.
+
+Verified on reading (format_version 2):
+
+* `checksum`: SHA-256 of the contents (the attributes above but `checksum`
+  itself, /case, every /state array's name, type, shape and bytes,
+  /front, /run, /outputs): a file damaged on disk is refused, naming it.
+* `fingerprint`: SHA-256 of the resolved case without what a resume may
+  change (time.end, output.directory, [checkpoint]): `demps resume`
+  refuses a checkpoint whose fingerprint is not the run directory's
+  (run.json), saying how the two cases differ.
+
+Files of format_version 1 (no checksum) are refused: they cannot be
+verified.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -39,14 +58,15 @@ import numpy as np
 
 from ._version import __version__
 from .native import core_version
+from .rundir import TMP_SUFFIX, named_os_error
 
 __all__ = ["CHECKPOINT_DIR", "FORMAT", "FORMAT_VERSION", "Checkpoint", "CheckpointError",
            "write_checkpoint", "read_checkpoint", "list_checkpoints", "latest_checkpoint", "step_of",
-           "prune_checkpoints", "Checkpointer"]
+           "prune_checkpoints", "Checkpointer", "case_fingerprint", "case_differences"]
 
 CHECKPOINT_DIR = "checkpoints"
 FORMAT = "demps-checkpoint"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 _NAME = re.compile(r"^(failure_)?step_(\d+)\.h5$")
 
 
@@ -66,6 +86,52 @@ class Checkpoint:
     front: dict
     run: dict
     attrs: dict
+    #: /outputs: frames and CSV lengths of the run directory at this state
+    outputs: dict
+
+    @property
+    def fingerprint(self) -> str:
+        return str(self.attrs.get("fingerprint", ""))
+
+
+#: Keys of the resolved case that a resume may change or that do not enter
+#: the run's results: they are left out of its fingerprint.
+_NOT_FINGERPRINTED = (("time", "end"), ("output", "directory"), ("checkpoint", None))
+
+
+def _fingerprinted(case: dict) -> dict:
+    c = json.loads(json.dumps(case))  # a deep copy of plain values
+    for section, key in _NOT_FINGERPRINTED:
+        if key is None:
+            c.pop(section, None)
+        elif isinstance(c.get(section), dict):
+            c[section].pop(key, None)
+    return c
+
+
+def case_fingerprint(case: dict) -> str:
+    """SHA-256 (hex) of a resolved case (`Case.resolved()`) without what a
+    resume may change: two runs with the same fingerprint are one run."""
+    text = json.dumps(_fingerprinted(case), sort_keys=True, allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def case_differences(a: dict, b: dict, limit: int = 4) -> list[str]:
+    """The dotted keys in which two resolved cases differ (fingerprinted
+    keys only), at most `limit` of them."""
+    fa, fb = _flatten(_fingerprinted(a)), _flatten(_fingerprinted(b))
+    keys = sorted(k for k in set(fa) | set(fb) if fa.get(k, "<none>") != fb.get(k, "<none>"))
+    return keys[:limit] + ([f"{len(keys) - limit} more"] if len(keys) > limit else [])
+
+
+def _flatten(d, prefix: str = "") -> dict[str, str]:
+    out: dict[str, str] = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(_flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+    else:
+        out[prefix] = json.dumps(d, sort_keys=True, allow_nan=True)
+    return out
 
 
 def _h5py():
@@ -94,55 +160,99 @@ def _fsync_dir(d: Path) -> None:
         os.close(fd)
 
 
-def write_checkpoint(run_dir: str | Path, sim, *, kind: str, run: dict) -> Path:
+def write_checkpoint(run_dir: str | Path, sim, *, kind: str, run: dict,
+                     outputs: dict | None = None, fsync: bool = True) -> Path:
     """Write the state of `sim` (a demps.Simulation or DemSimulation) into
-    run_dir/checkpoints; returns the file. `run`: the run counters."""
+    run_dir/checkpoints; returns the file. `run`: the run counters;
+    `outputs`: what the run directory holds at this state (RunOutput.mark);
+    fsync: flush the file to the disk before it replaces anything (a kill
+    of the process needs none, a crash of the machine does)."""
     h5py = _h5py()
     path = checkpoint_path(run_dir, sim.step_count, failure=kind == "failure")
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = path.with_name(path.name + TMP_SUFFIX)
     state = sim.state()
     try:
-        _write(h5py, tmp, sim, kind, state, run)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
+        _write(h5py, tmp, sim, kind, state, run, outputs or {})
+        if fsync:
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)  # a write that failed leaves nothing behind
+    except BaseException as e:
+        try:
+            tmp.unlink(missing_ok=True)  # a write that failed leaves nothing behind
+        except OSError:
+            pass
+        if isinstance(e, OSError):
+            raise named_os_error(e, path) from None
         raise
-    _fsync_dir(path.parent)
+    if fsync:
+        _fsync_dir(path.parent)
     return path
 
 
-def _write(h5py, tmp: Path, sim, kind: str, state: dict, run: dict) -> None:
+def _attr_value(v):
+    """A value as it is stored as an HDF5 attribute (None as ""), so that the
+    checksum of what is written is the checksum of what is read back."""
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return int(v)
+    return v
+
+
+def _checksum(attrs: dict, case_json: str, state: dict, front: dict, run: dict,
+              outputs: dict) -> str:
+    h = hashlib.sha256()
+
+    def part(tag: str, d: dict) -> None:
+        plain = {k: _plain(v) for k, v in d.items() if k != "checksum"}
+        h.update(f"{tag}:{json.dumps(plain, sort_keys=True, allow_nan=True)}\n".encode())
+
+    part("attrs", attrs)
+    h.update(b"case:" + case_json.encode() + b"\n")
+    for name in sorted(state):
+        a = np.ascontiguousarray(state[name])
+        h.update(f"state:{name}:{a.dtype.str}:{a.shape}\n".encode())
+        h.update(a.tobytes())
+    part("front", front)
+    part("run", run)
+    part("outputs", outputs)
+    return h.hexdigest()
+
+
+def _write(h5py, tmp: Path, sim, kind: str, state: dict, run: dict, outputs: dict) -> None:
+    resolved = sim.case.resolved()
+    attrs = {
+        "format": FORMAT, "format_version": FORMAT_VERSION, "demps_version": __version__,
+        "core_version": core_version() or "", "kind": kind, "time": float(sim.time),
+        "step": int(sim.step_count), "dt": float(sim.dt), "dim": int(sim.case.dim),
+        "framework": sim.case.framework, "num_particles": int(sim.num_particles),
+        "created": datetime.now(timezone.utc).astimezone().isoformat(timespec="seconds"),
+        "case_source": str(sim.case.source), "fingerprint": case_fingerprint(resolved),
+    }
+    case_json = json.dumps(resolved)
+    core = {k: np.asarray(v) for k, v in state["core"].items()}
+    front = {k: _attr_value(v) for k, v in state["front"].items()}
+    run = {k: _attr_value(v) for k, v in run.items()}
+    outputs = {k: _attr_value(v) for k, v in outputs.items()}
+    attrs["checksum"] = _checksum(attrs, case_json, core, front, run, outputs)
     with h5py.File(tmp, "w") as f:
-        a = f.attrs
-        a["format"] = FORMAT
-        a["format_version"] = FORMAT_VERSION
-        a["demps_version"] = __version__
-        a["core_version"] = core_version() or ""
-        a["kind"] = kind
-        a["time"] = sim.time
-        a["step"] = sim.step_count
-        a["dt"] = sim.dt
-        a["dim"] = sim.case.dim
-        a["framework"] = sim.case.framework
-        a["created"] = datetime.now(timezone.utc).astimezone().isoformat(timespec="seconds")
-        a["case_source"] = str(sim.case.source)
-        f["case"] = json.dumps(sim.case.resolved())
+        for k, v in attrs.items():
+            f.attrs[k] = v
+        f["case"] = case_json
         g = f.create_group("state")
-        for name, arr in state["core"].items():
+        for name, arr in core.items():
             g.create_dataset(name, data=arr)
-        fr = f.create_group("front")
-        for k, v in state["front"].items():
-            fr.attrs[k] = v
-        r = f.create_group("run")
-        for k, v in run.items():
-            r.attrs[k] = v
+        for group, d in (("front", front), ("run", run), ("outputs", outputs)):
+            gr = f.create_group(group)
+            for k, v in d.items():
+                gr.attrs[k] = v
 
 
-def read_checkpoint(path: str | Path) -> Checkpoint:
-    """Read a checkpoint; CheckpointError if it is not one."""
+def read_checkpoint(path: str | Path, *, verify: bool = True) -> Checkpoint:
+    """Read a checkpoint; CheckpointError if it is not one, or (verify) if
+    its contents do not match its checksum."""
     h5py = _h5py()
     path = Path(path)
     if not path.is_file():
@@ -152,23 +262,42 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
             a = dict(f.attrs)
             if a.get("format") != FORMAT:
                 raise CheckpointError(f"{path}: not a demps checkpoint (no format = {FORMAT!r})")
-            if int(a.get("format_version", -1)) > FORMAT_VERSION:
+            version = int(a.get("format_version", -1))
+            if version > FORMAT_VERSION:
                 raise CheckpointError(f"{path}: format_version {a['format_version']} is newer "
                                       f"than this demps reads ({FORMAT_VERSION})")
-            case = json.loads(f["case"][()])
+            if version < 2 and verify:
+                raise CheckpointError(
+                    f"{path}: written by an older demps (format_version {version}) without "
+                    f"a checksum, so it cannot be verified; start the run again with "
+                    f"`demps run --force`")
+            case_json = f["case"][()]
+            case_json = case_json.decode() if isinstance(case_json, bytes) else str(case_json)
+            case = json.loads(case_json)
             if not isinstance(case, dict):
                 raise ValueError("/case is not a table")
             state = {k: np.array(v[()]) for k, v in f["state"].items()}
-            front = {k: _plain(v) for k, v in f["front"].attrs.items()}
-            run = {k: _plain(v) for k, v in f["run"].attrs.items()}
-            return Checkpoint(path=path, kind=str(_plain(a["kind"])), time=float(a["time"]),
-                              step=int(a["step"]), case=case,
-                              case_source=str(_plain(a.get("case_source", ""))),
-                              state=state, front=front, run=run,
-                              attrs={k: _plain(v) for k, v in a.items()})
+            groups = {g: ({k: _plain(v) for k, v in f[g].attrs.items()} if g in f else {})
+                      for g in ("front", "run", "outputs")}
     except CheckpointError:
         raise
     except (OSError, KeyError, ValueError, TypeError) as e:
+        raise CheckpointError(f"{path}: unreadable checkpoint ({type(e).__name__}: {e})") from None
+    attrs = {k: _plain(v) for k, v in a.items()}
+    if verify:
+        want = str(attrs.get("checksum", ""))
+        got = _checksum(attrs, case_json, state, groups["front"], groups["run"],
+                        groups["outputs"])
+        if got != want:
+            raise CheckpointError(f"{path}: damaged: its contents do not match their checksum "
+                                  f"(sha256 {got[:12]}..., stored {want[:12] or 'none'})")
+    try:
+        return Checkpoint(path=path, kind=str(attrs["kind"]), time=float(attrs["time"]),
+                          step=int(attrs["step"]), case=case,
+                          case_source=str(attrs.get("case_source", "")),
+                          state=state, front=groups["front"], run=groups["run"], attrs=attrs,
+                          outputs=groups["outputs"])
+    except (KeyError, ValueError, TypeError) as e:
         raise CheckpointError(f"{path}: unreadable checkpoint ({type(e).__name__}: {e})") from None
 
 
@@ -213,18 +342,21 @@ def prune_checkpoints(run_dir: str | Path, keep: int) -> None:
     temporary files of writes that a kill cut short."""
     for p in list_checkpoints(run_dir)[:-keep]:
         p.unlink(missing_ok=True)
-    for p in (Path(run_dir) / CHECKPOINT_DIR).glob("*.h5.tmp"):
+    for p in (Path(run_dir) / CHECKPOINT_DIR).glob("*.h5" + TMP_SUFFIX):
         p.unlink(missing_ok=True)
 
 
 class Checkpointer:
-    """When the run loop writes a checkpoint ([checkpoint] of the case)."""
+    """When the run loop writes a checkpoint ([checkpoint] of the case):
+    at every output time (`at_outputs`), every `every_steps` steps, every
+    `every_wall_seconds` of wall time; the newest `keep` are kept."""
 
     def __init__(self, run_dir: Path, settings, wall_clock, step0: int):
         self.run_dir = Path(run_dir)
         self.every_steps = int(settings.every_steps)
         self.every_wall = float(settings.every_wall_seconds)
         self.keep = int(settings.keep)
+        self.at_outputs = bool(getattr(settings, "at_outputs", True))
         self._clock = wall_clock
         self._last_wall = wall_clock()
         self._last_step = step0
@@ -236,19 +368,20 @@ class Checkpointer:
             return None
         return self.every_steps - step % self.every_steps
 
-    def due(self, step: int) -> bool:
+    def due(self, step: int, at_output: bool = False) -> bool:
+        """A checkpoint is due after `step` (at_output: the outputs of an
+        output time were just written)."""
         if step == self._last_step:
             return False
         by_steps = self.every_steps > 0 and step % self.every_steps == 0
         by_wall = self.every_wall > 0 and self._clock() - self._last_wall >= self.every_wall
-        return by_steps or by_wall
+        return by_steps or by_wall or (at_output and self.at_outputs)
 
-    def write(self, sim, kind: str, run: dict) -> Path:
-        path = write_checkpoint(self.run_dir, sim, kind=kind, run=run)
+    def write(self, sim, kind: str, run: dict, outputs: dict | None = None) -> Path:
+        path = write_checkpoint(self.run_dir, sim, kind=kind, run=run, outputs=outputs)
         self._last_wall = self._clock()
         self._last_step = sim.step_count
         self.written.append(path)
         if kind != "failure":
             prune_checkpoints(self.run_dir, self.keep)
         return path
-

@@ -1,6 +1,6 @@
 """The `demps` command line.
 
-    demps run [CASE] [--out DIR] [--end T] [--threads N] [--quiet]
+    demps run [CASE] [--out DIR] [--end T] [--threads N] [--quiet] [--force]
     demps resume RUN [--from CHECKPOINT] [--end T] [--threads N] [--quiet]
     demps compare [CASE] [--models dem-mps,two-fluid,rigid] [--out DIR] [--end T]
     demps plot RUN [--color pressure|speed|kind] [--frames all|last|N,M] [--out DIR]
@@ -40,6 +40,7 @@ from .orchestrate import resume_run, run_case
 from .params import SCHEMES, lookup
 from .plot import find_frames, movie_run, plot_probes, plot_run
 from .reference import defaults_toml
+from .rundir import RunDirError
 from .validation import dam_break, hydrostatic, pressure, pressure_noise, solids
 
 __all__ = ["main", "build_parser", "DEFAULT_CASE"]
@@ -101,6 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--end", type=_positive_float, metavar="T",
                    help="simulated end time in s (overrides time.end)")
     r.add_argument("--quiet", action="store_true", help="no progress and no summary")
+    r.add_argument("--force", action="store_true",
+                   help="replace a run already in the output directory (deletes the files "
+                        "demps wrote there, no others); without it such a run is refused")
     r.set_defaults(func=_cmd_run)
 
     s = sub.add_parser("resume", parents=[debug, threads], help="continue a run from a checkpoint",
@@ -207,7 +211,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _cmd_run(args) -> int:
     case = load_case(args.case).with_overrides(end=args.end, directory=args.out)
-    run_case(case, threads=args.threads, progress=not args.quiet, quiet=args.quiet)
+    run_case(case, threads=args.threads, progress=not args.quiet, quiet=args.quiet,
+             force=args.force)
     return EXIT_OK
 
 
@@ -394,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
         hint = f"; checkpoint written, continue with `demps resume {run}`" if run else ""
         print(f"demps: interrupted{hint}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except (CaseError, CheckpointError) as e:
+    except (CaseError, CheckpointError, RunDirError) as e:
         return _fail(str(e), EXIT_INPUT, debug)
     except CoreNotBuiltError as e:
         return _fail(str(e), EXIT_FAILURE, debug)

@@ -17,17 +17,24 @@ A run directory holds::
     run.json              resolved case, versions, timing, status
     case.toml             copy of the case file, when there was one
 
-Every file is written to a temporary name and renamed, and the .pvd is
-rewritten after each frame, so a killed run still leaves a readable series.
+Every frame, .pvd and JSON file is written to a temporary name and renamed
+(demps.rundir.atomic_write), and the .pvd is rewritten after each frame, so
+a killed run still leaves a readable series. The CSV files are appended to;
+`RunOutput.mark` says how far every file has got (frames written, bytes of
+each CSV), a checkpoint stores that mark, and a resume cuts every file back
+to its checkpoint's mark (`RunOutput(resume=...)`), so that what a stopped
+run wrote after its checkpoint (a half row included) is gone.
 """
 
 from __future__ import annotations
 
 import base64
 import csv
+import io
 import json
 import math
 import os
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +42,8 @@ from typing import Iterable
 
 import numpy as np
 
-from .checkpoint import CHECKPOINT_DIR
+from .checkpoint import CheckpointError
+from .rundir import TMP_SUFFIX, atomic_write, named_os_error
 from .solid_metrics import SOLID_METRICS_COLUMNS
 
 __all__ = ["VTK_VERTEX", "VTK_LINE", "write_vtu_lines", "DIAGNOSTICS_COLUMNS", "VtuFrame", "write_vtu", "read_vtu",
@@ -59,11 +67,7 @@ _NUMPY_TYPES = {v: k for k, v in _VTK_TYPES.items()}
 
 
 def _atomic_write(path: Path, data: str | bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    mode = "wb" if isinstance(data, bytes) else "w"
-    with open(tmp, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as f:
-        f.write(data)
-    os.replace(tmp, path)
+    atomic_write(path, data)
 
 
 # --- VTU -------------------------------------------------------------------------
@@ -212,26 +216,33 @@ def read_vtu(path: str | Path) -> VtuFrame:
 
 # --- PVD -------------------------------------------------------------------------
 
-def _kept(time: float, until: float) -> bool:
-    """A record at `time` belongs to a run resumed at `until`."""
-    return time <= until + 1e-12 * max(1.0, abs(until))
-
-
 class PvdWriter:
     """A .pvd collection, rewritten in full after every added frame.
 
-    resume_at: continue an existing collection, keeping its frames up to
-    that time and deleting the frame files of later ones."""
+    keep: continue an existing collection, keeping its first `keep` frames
+    (CheckpointError if it has fewer); the frame files of later ones are
+    deleted. None: a new collection."""
 
-    def __init__(self, path: str | Path, resume_at: float | None = None):
+    def __init__(self, path: str | Path, keep: int | None = None):
         self.path = Path(path)
         self.entries: list[tuple[float, str]] = []
-        if resume_at is not None and self.path.is_file():
-            for t, f in read_pvd(self.path):
-                if _kept(t, resume_at):
-                    self.entries.append((t, os.path.relpath(f, self.path.parent).replace(os.sep, "/")))
-                else:
-                    f.unlink(missing_ok=True)
+        if keep is not None:
+            old = read_pvd(self.path) if self.path.is_file() else []
+            if len(old) < keep:
+                raise CheckpointError(f"{self.path}: has {len(old)} frames, the checkpoint was "
+                                      f"taken after {keep}: the run directory does not reach it")
+            for t, f in old[:keep]:
+                if not f.is_file():
+                    raise CheckpointError(f"{f}: missing, the checkpoint was taken after it "
+                                          f"was written")
+                self.entries.append((t, os.path.relpath(f, self.path.parent).replace(os.sep, "/")))
+            self.write()
+
+    def truncate(self, keep: int) -> None:
+        """Forget the frames after the first `keep` (their files are the
+        caller's to delete)."""
+        if len(self.entries) > keep:
+            del self.entries[keep:]
             self.write()
 
     def add(self, time: float, file: str | Path) -> None:
@@ -260,31 +271,53 @@ def read_pvd(path: str | Path) -> list[tuple[float, Path]]:
 # --- CSV and JSON ------------------------------------------------------------------
 
 class DiagnosticsCsv:
-    """diagnostics.csv: the header on creation, one flushed row per call.
+    """diagnostics.csv (and the other CSV files): the header on creation,
+    then rows appended, each call's rows in one write.
 
-    resume_at: continue an existing file with the same columns, keeping its
-    rows up to that time (the first column is the time)."""
+    keep: continue an existing file cut back to its first `keep` bytes (the
+    length a checkpoint recorded; CheckpointError if it is shorter or its
+    header is not `columns`). None: a new file."""
 
     def __init__(self, path: str | Path, columns: Iterable[str] = DIAGNOSTICS_COLUMNS,
-                 resume_at: float | None = None):
+                 keep: int | None = None):
         self.path = Path(path)
         self.columns = tuple(columns)
-        rows: list[list[str]] = []
-        if resume_at is not None and self.path.is_file():
-            with open(self.path, newline="", encoding="utf-8") as f:
-                old = list(csv.reader(f))
-            if old and tuple(old[0]) == self.columns:
-                rows = [r for r in old[1:] if r and _kept(float(r[0]), resume_at)]
-        with open(self.path.with_name(self.path.name + ".tmp"), "w", newline="",
-                  encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(self.columns)
-            w.writerows(rows)
-        os.replace(self.path.with_name(self.path.name + ".tmp"), self.path)
+        header = _csv_line(self.columns)
+        if keep is None or keep == 0:
+            atomic_write(self.path, header)
+            return
+        size = self.path.stat().st_size if self.path.is_file() else 0
+        if size < keep:
+            raise CheckpointError(f"{self.path}: holds {size} bytes, the checkpoint was taken "
+                                  f"when it held {keep}: the run directory does not reach it")
+        with open(self.path, "rb") as f:
+            first = f.readline().decode("utf-8", "replace")
+        if first != header:
+            raise CheckpointError(f"{self.path}: its header is not the run's columns "
+                                  f"({', '.join(self.columns)})")
+        self.truncate(keep)
+
+    @property
+    def size(self) -> int:
+        """Bytes written so far (what a checkpoint records)."""
+        return self.path.stat().st_size
+
+    def truncate(self, size: int) -> None:
+        """Cut the file back to `size` bytes (rows written after a mark)."""
+        try:
+            os.truncate(self.path, size)
+        except OSError as e:
+            raise named_os_error(e, self.path) from None
+
+    def _append(self, text: str) -> None:
+        try:
+            with open(self.path, "a", newline="", encoding="utf-8") as f:
+                f.write(text)
+        except OSError as e:
+            raise named_os_error(e, self.path) from None
 
     def append(self, row: dict) -> None:
-        with open(self.path, "a", newline="", encoding="utf-8") as f:
-            csv.writer(f).writerow([_csv_value(row[c]) for c in self.columns])
+        self._append(_csv_line([_csv_value(row[c]) for c in self.columns]))
 
     def extend(self, rows: np.ndarray) -> None:
         """Append the rows of a 2D array (one value per column), at once."""
@@ -294,8 +327,14 @@ class DiagnosticsCsv:
         if rows.ndim != 2 or rows.shape[1] != len(self.columns):
             raise ValueError(f"{self.path.name}: rows of shape {rows.shape} for "
                              f"{len(self.columns)} columns")
-        with open(self.path, "a", newline="", encoding="utf-8") as f:
-            csv.writer(f).writerows([[_csv_value(float(x)) for x in r] for r in rows])
+        self._append("".join(_csv_line([_csv_value(float(x)) for x in r]) for r in rows))
+
+
+def _csv_line(values) -> str:
+    """One CSV row as the csv module writes it (\\r\\n ended)."""
+    buf = io.StringIO()
+    csv.writer(buf).writerow(values)
+    return buf.getvalue()
 
 
 def _csv_value(v) -> str:
@@ -343,51 +382,83 @@ class RunOutput:
     PVD_NAME = "particles.pvd"
 
     CONTACTS_PVD = "contacts.pvd"
+    DIAGNOSTICS_CSV = "diagnostics.csv"
     SOLID_CSV = "solid_metrics.csv"
     BROKEN_CSV = "broken_bonds.csv"
     BROKEN_COLUMNS = ("time", "id_a", "id_b", "tension", "x", "y", "z")
     PROBES_CSV = "probes.csv"
     BODIES_CSV = "bodies.csv"
+    _FRAME = re.compile(r"^(particles|contacts)_(\d{6})\.vtu$")
 
     def __init__(self, out_dir: str | Path, fields: Iterable[str],
                  columns: Iterable[str] = DIAGNOSTICS_COLUMNS, contacts: bool = False,
-                 solids: bool = False, resume_at: float | None = None, grains: bool = False,
+                 solids: bool = False, resume: dict | None = None, grains: bool = False,
                  probes: Iterable[str] = (), bodies: Iterable[str] = ()):
         """contacts: write the DEM's contact frames and broken_bonds.csv;
         solids: solid_metrics.csv; grains: the frames of a dry DEM run (its
         own points and arrays: `sim.frame_points`, `sim.frame_arrays`);
         probes, bodies: the columns of probes.csv and bodies.csv (empty:
         the file is not written), one row per step.
-        resume_at: continue the output of a run resumed at that time: every
-        file keeps its records up to it and drops later ones (written after
-        the checkpoint by the run that stopped). None: a new run, whose
-        frames replace any of an earlier run in the directory."""
+        resume: the `mark` a checkpoint recorded: every file is cut back to
+        it (frames after it, and temporaries of writes a kill cut short,
+        deleted), and the run continues from there. None: a new run (the
+        directory holds no output of another: demps.runner sees to that)."""
         self.dir = Path(out_dir)
         self.fields = tuple(fields)
         self.grains = grains
         self.frame_dir = self.dir / self.FRAME_DIR
         self.frame_dir.mkdir(parents=True, exist_ok=True)
-        if resume_at is None:
-            for pattern in ("particles_*.vtu", "contacts_*.vtu"):  # from an earlier run
-                for stale in self.frame_dir.glob(pattern):
-                    stale.unlink()
-            # ... and its checkpoints, which `demps resume` would take for this run's
-            for stale in (self.dir / CHECKPOINT_DIR).glob("*.h5*"):
-                stale.unlink()
-        r = resume_at
-        self.pvd = PvdWriter(self.dir / self.PVD_NAME, r)
-        self.csv = DiagnosticsCsv(self.dir / "diagnostics.csv", columns, r)
-        self.contacts_pvd = PvdWriter(self.dir / self.CONTACTS_PVD, r) if contacts else None
-        self.broken = (DiagnosticsCsv(self.dir / self.BROKEN_CSV, self.BROKEN_COLUMNS, r)
-                       if contacts else None)
-        self.solid_csv = None
-        if solids:
-            self.solid_csv = DiagnosticsCsv(self.dir / self.SOLID_CSV, SOLID_METRICS_COLUMNS, r)
-        self.probes_csv = (DiagnosticsCsv(self.dir / self.PROBES_CSV, probes, r)
-                           if tuple(probes) else None)
-        self.bodies_csv = (DiagnosticsCsv(self.dir / self.BODIES_CSV, bodies, r)
-                           if tuple(bodies) else None)
+        mark = resume
+        keep = None if mark is None else int(mark.get("frames", 0))
+
+        def csv_file(name: str, cols) -> DiagnosticsCsv:
+            return DiagnosticsCsv(self.dir / name, cols,
+                                  None if mark is None else int(mark.get(name, 0)))
+
+        self.pvd = PvdWriter(self.dir / self.PVD_NAME, keep)
+        self.csv = csv_file(self.DIAGNOSTICS_CSV, columns)
+        self.contacts_pvd = PvdWriter(self.dir / self.CONTACTS_PVD, keep) if contacts else None
+        self.broken = csv_file(self.BROKEN_CSV, self.BROKEN_COLUMNS) if contacts else None
+        self.solid_csv = csv_file(self.SOLID_CSV, SOLID_METRICS_COLUMNS) if solids else None
+        self.probes_csv = csv_file(self.PROBES_CSV, probes) if tuple(probes) else None
+        self.bodies_csv = csv_file(self.BODIES_CSV, bodies) if tuple(bodies) else None
         self.frames = len(self.pvd.entries)
+        if mark is not None:
+            self._drop_frames_from(self.frames, temporaries=True)
+
+    def _csv_files(self) -> list[DiagnosticsCsv]:
+        return [c for c in (self.csv, self.broken, self.solid_csv, self.probes_csv,
+                            self.bodies_csv) if c is not None]
+
+    def mark(self) -> dict:
+        """How far the output has got: frames written and the bytes of each
+        CSV file (what a checkpoint records, `rollback` and a resume return to)."""
+        return {"frames": self.frames, **{c.path.name: c.size for c in self._csv_files()}}
+
+    def rollback(self, mark: dict) -> None:
+        """Undo what was written after `mark` (an output time's files that
+        could not all be written): its frames and the CSV rows after it."""
+        for c in self._csv_files():
+            if c.path.name in mark and c.size > mark[c.path.name]:
+                c.truncate(int(mark[c.path.name]))
+        keep = int(mark["frames"])
+        for pvd in (self.pvd, self.contacts_pvd):
+            if pvd is not None:
+                pvd.truncate(keep)
+        self._drop_frames_from(keep, temporaries=True)
+        self.frames = keep
+
+    def _drop_frames_from(self, first: int, temporaries: bool) -> None:
+        """Delete the frame files numbered `first` and later (demps's names
+        only) and, if asked, the .tmp files of frame writes cut short."""
+        for p in self.frame_dir.iterdir():
+            name = p.name
+            tmp = name.endswith(TMP_SUFFIX)
+            m = self._FRAME.match(name[:-len(TMP_SUFFIX)] if tmp else name)
+            if m and p.is_file() and ((tmp and temporaries) or int(m.group(2)) >= first):
+                p.unlink(missing_ok=True)
+        for name in (self.PVD_NAME, self.CONTACTS_PVD):
+            (self.dir / (name + TMP_SUFFIX)).unlink(missing_ok=True)
 
     def write_probes(self, rows: np.ndarray) -> None:
         """Rows of probes.csv (time, then each probe's reading; nan: dry)."""
@@ -409,6 +480,22 @@ class RunOutput:
 
     def has_frame_at(self, time: float) -> bool:
         return any(abs(t - time) <= 1e-12 * max(1.0, abs(time)) for t, _ in self.pvd.entries)
+
+    def write_output_time(self, sim) -> None:
+        """The frame, the diagnostics row and the solid metrics row of the
+        time `sim` stands at: all of them or, if one cannot be written (a
+        full disk), none (the error propagates)."""
+        before = self.mark()
+        try:
+            self.write_frame(sim)
+            self.write_diagnostics(sim.diagnostics())
+            self.write_solid_metrics(sim)
+        except BaseException:
+            try:
+                self.rollback(before)
+            except OSError:
+                pass  # the first error says what went wrong
+            raise
 
     def write_frame(self, sim) -> Path:
         """The particle frame (and, for a DEM run, the contact network)."""

@@ -201,8 +201,9 @@ SECTIONS: dict[str, Section] = {
         Section("output", "table", False, "What is written and how often."),
         Section("checkpoint", "table", False,
                 "Checkpoints (HDF5, in <output directory>/checkpoints): the complete state, "
-                "from which `demps resume RUN` continues bit for bit. One is also written at "
-                "the end of a run, on Ctrl-C and on a failure."),
+                "from which `demps resume RUN` continues bit for bit. By default one at every "
+                "output time; one is also written at the end of a run, on Ctrl-C and on a "
+                "failure."),
         Section("materials.<name>", "named_tables", True,
                 "Material properties, one table per material name."),
         Section("geometry.tank", "table", True,
@@ -392,6 +393,10 @@ PARAMS: list[Param] = [
           doc="Steps between two checkpoints; 0: none by step count."),
     Param("checkpoint", "every_wall_seconds", "float", "s", 600.0, range=NON_NEGATIVE,
           doc="Wall-clock time between two checkpoints; 0: none by wall time."),
+    Param("checkpoint", "at_outputs", "bool", None, True,
+          doc="Write a checkpoint at every output time (after its frame and rows), so a "
+              "run killed at any instant resumes from its last output time; false: only "
+              "as every_steps and every_wall_seconds ask (and at the end, on Ctrl-C)."),
     Param("checkpoint", "keep", "int", None, 2, range=Range(lo=1),
           doc="How many of the newest periodic checkpoints are kept (older ones are "
               "deleted once a newer one is complete)."),

@@ -5,6 +5,14 @@ output times it calls `advance(t_out, max_wall_seconds=0.5)` repeatedly so the
 progress bar refreshes about twice a second however slow a step is. A frame
 and a diagnostics row are written at every output time, t = start included,
 and the last one lands exactly on `end`.
+
+A run owns its directory while it runs (demps.rundir.RunLock) and never
+replaces another run's output unless asked (`force`). An output time's
+files are written all or none (RunOutput.write_output_time), and then, by
+default, a checkpoint that records how far every file has got, so a run
+stopped at any instant resumes from its last output time and its files end
+up those of the uninterrupted run. Ctrl-C is taken only between two chunks
+of steps (`_Interrupts`): never half-way through writing a file.
 """
 
 from __future__ import annotations
@@ -14,16 +22,20 @@ import math
 import os
 import platform
 import shutil
+import signal
 import sys
+import threading
 import time as _time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
 from ._version import __version__
-from .checkpoint import Checkpointer, latest_checkpoint
+from .checkpoint import Checkpointer, case_fingerprint, latest_checkpoint
 from .native import core_version, is_simulation_error
 from .output import RunOutput, write_json
+from .rundir import (TMP_SUFFIX, RunDirError, RunLock, holds_a_run, own_files,
+                     remove_own_files)
 from .progress import format_duration, make_reporter
 
 __all__ = ["RunResult", "output_times", "run"]
@@ -64,41 +76,125 @@ def _now() -> str:
     return datetime.now(timezone.utc).astimezone().isoformat(timespec="seconds")
 
 
+class _Interrupts:
+    """Ctrl-C (SIGINT) held back to the run loop's safe points.
+
+    While a run is in this context, SIGINT only sets a flag; `check` raises
+    KeyboardInterrupt at a point where every file is whole and every row of
+    the steps done is written, so the interrupt checkpoint that follows
+    describes the run directory exactly. Python's own handler is replaced
+    only where it is installed (the main thread, SIGINT not ignored)."""
+
+    def __init__(self):
+        self.pending = False
+        self._old = None
+
+    def _handler(self, signum, frame) -> None:
+        self.pending = True
+
+    def __enter__(self) -> "_Interrupts":
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def check(self) -> None:
+        if self.pending:
+            self.pending = False
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
+
+
+def _claim(out_dir: Path, source: Path | None, force: bool) -> None:
+    """Make out_dir ready for a new run: refuse one that holds a run (unless
+    `force`, which deletes demps's own files there and nothing else)."""
+    if not holds_a_run(out_dir):
+        return
+    if not force:
+        status = ""
+        try:
+            status = json.loads((out_dir / "run.json").read_text(encoding="utf-8")).get("status", "")
+        except (OSError, ValueError, AttributeError):
+            pass
+        what = f"a {status} run" if isinstance(status, str) and status else "the output of a run"
+        raise RunDirError(f"{out_dir}: holds {what} already; continue it with `demps resume "
+                          f"{out_dir}`, or replace it with `demps run --force` (which deletes "
+                          f"only the files demps wrote there)")
+    keep = source.resolve() if source is not None and source.is_file() else None
+    if keep is not None and any(p.resolve() == keep for p in own_files(out_dir)):
+        # The case is run from its own copy in out_dir: keep that file.
+        tmp = keep.with_name(keep.name + ".keep" + TMP_SUFFIX)
+        os.replace(keep, tmp)
+        try:
+            remove_own_files(out_dir)
+        finally:
+            os.replace(tmp, keep)
+    else:
+        remove_own_files(out_dir)
+
+
 def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         progress: bool = True, quiet: bool = False, stream=None,
-        resume=None) -> RunResult:
+        resume=None, force: bool = False, lock: RunLock | None = None) -> RunResult:
     """Run `sim` (a demps.Simulation or DemSimulation: a `CoreRun`) to `end`
     writing its output directory.
 
     end: default the case's time.end; out_dir: default output.directory.
     progress: bar on a terminal (lines otherwise); False: lines; quiet: no
     output on the console at all. resume: the demps.checkpoint.Checkpoint
-    that `sim` was restored from; the output directory's files then continue
-    from its time. Checkpoints are written as [checkpoint] asks, at the end,
-    on Ctrl-C (KeyboardInterrupt propagates) and on a failure, which also
-    writes failure.json and propagates (as _core.SimulationError) after
-    run.json records status "failed".
+    that `sim` was restored from; the output directory's files are cut back
+    to what they held at the checkpoint and continue from its time.
+    force: a new run may replace a run in out_dir (RunDirError otherwise).
+    lock: the directory's RunLock, when the caller took it already
+    (demps.orchestrate.resume_run); else it is taken here (RunDirError
+    when another run holds it) and released at the end.
+    Checkpoints are written as [checkpoint] asks (by default at every
+    output time), at the end, on Ctrl-C (KeyboardInterrupt propagates) and
+    on a failure, which also writes failure.json and propagates (as
+    _core.SimulationError) after run.json records status "failed".
     """
     case = sim.case
     spec = case.framework_spec
     end = case.time.end if end is None else float(end)
     t0 = sim.time
-    out = RunOutput(out_dir if out_dir is not None else case.output.directory,
-                    case.output.fields, columns=sim.diagnostics_columns,
+    out_path = Path(out_dir if out_dir is not None else case.output.directory)
+    own_lock = lock is None
+    if own_lock:
+        lock = RunLock(out_path).acquire("resume" if resume is not None else "run")
+    try:
+        source = Path(case.source) if case.source else None
+        if resume is None:
+            _claim(out_path, source, force)
+        return _run_locked(sim, case, spec, end, t0, out_path, source, progress, quiet,
+                           stream, resume)
+    finally:
+        if own_lock:
+            lock.release()
+
+
+def _run_locked(sim, case, spec, end, t0, out_path, source, progress, quiet, stream,
+                resume) -> RunResult:
+    out = RunOutput(out_path, case.output.fields, columns=sim.diagnostics_columns,
                     contacts=spec.contacts, solids=spec.solid_metrics, grains=spec.dry,
                     probes=sim.probe_columns, bodies=sim.body_columns,
-                    resume_at=None if resume is None else t0)
+                    resume=None if resume is None else resume.outputs)
     (out.dir / FAILURE_JSON).unlink(missing_ok=True)
     warnings = sim.warnings()
     if not quiet:
         for w in warnings:
             print(f"demps: warning: {w}", file=sys.stderr, flush=True)
-    source, copy = Path(case.source), out.dir / "case.toml"
-    if resume is None and source.is_file() and not (copy.exists() and copy.samefile(source)):
+    copy = out.dir / "case.toml"
+    if resume is None and source is not None and source.is_file() and \
+            not (copy.exists() and copy.samefile(source)):
         shutil.copyfile(source, copy)
 
     n = sim.num_particles
     before = dict(resume.run) if resume is not None else {}
+    resolved = case.resolved()
     info = {
         "status": "running",
         "error": None,
@@ -107,7 +203,8 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         "python": platform.python_version(),
         "platform": platform.platform(),
         "case_file": case.source,
-        "case": case.resolved(),
+        "case": resolved,
+        "fingerprint": case_fingerprint(resolved),
         "num_particles": n,
         "counts": {k: int(v) for k, v in
                    zip(("fluid", "wall", "dummy", "lost", "solid"),
@@ -118,15 +215,15 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         "sim_time_start": before.get("sim_time_start", t0),
         "sim_time_end": t0,
         "sim_time_requested": end,
-        "wall_seconds": 0.0,
-        "steps": 0,
+        "wall_seconds": float(before.get("wall_seconds", 0.0)),
+        "steps": sim.step_count,
         "steps_per_second": 0.0,
         "particle_steps_per_second": 0.0,
-        "ppe_iterations_max": 0,
-        "ppe_iterations_total": 0,
-        "ppe_fallbacks": 0,
-        "frames": 0,
-        "checkpoint": None,
+        "ppe_iterations_max": int(before.get("ppe_iterations_max", 0)),
+        "ppe_iterations_total": int(before.get("ppe_iterations_total", 0)),
+        "ppe_fallbacks": int(before.get("ppe_fallbacks", 0)),
+        "frames": out.frames,
+        "checkpoint": None if resume is None else os.path.relpath(resume.path, out.dir),
         "resumed_from": [] if resume is None else [*json.loads(before.get("resumed_from", "[]")), {
             "checkpoint": str(resume.path), "time": t0, "step": resume.step, "at": _now()}],
         "warnings": warnings,
@@ -134,10 +231,10 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
     out.write_run_json(info)
 
     step0 = sim.step_count
-    ppe_max = int(before.get("ppe_iterations_max", 0))
-    ppe_total = int(before.get("ppe_iterations_total", 0))
-    fallbacks = int(before.get("ppe_fallbacks", 0))
-    wall_before = float(before.get("wall_seconds", 0.0))
+    ppe_max = info["ppe_iterations_max"]
+    ppe_total = info["ppe_iterations_total"]
+    fallbacks = info["ppe_fallbacks"]
+    wall_before = info["wall_seconds"]
     reporter = make_reporter(t0, end, progress=progress, quiet=quiet, stream=stream)
     wall0 = _time.perf_counter()
     ckpt = Checkpointer(out.dir, case.checkpoint, _time.perf_counter, sim.step_count)
@@ -150,9 +247,25 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
                 "start_time": info["start_time"], "sim_time_start": info["sim_time_start"],
                 "resumed_from": json.dumps(info["resumed_from"])}
 
+    def progress_info() -> None:
+        """run.json's counters as they stand (it says "running" meanwhile)."""
+        steps = sim.step_count
+        this_wall = _time.perf_counter() - wall0
+        info.update(
+            sim_time_end=sim.time, wall_seconds=wall_before + this_wall, steps=steps,
+            steps_per_second=(steps - step0) / this_wall if this_wall > 0 else 0.0,
+            particle_steps_per_second=(steps - step0) * n / this_wall if this_wall > 0 else 0.0,
+            ppe_iterations_max=ppe_max, ppe_iterations_total=ppe_total,
+            ppe_fallbacks=fallbacks, frames=out.frames)
+
     def checkpoint(kind: str) -> Path:
-        path = ckpt.write(sim, kind, counters())
+        path = ckpt.write(sim, kind, counters(), out.mark())
         info["checkpoint"] = os.path.relpath(path, out.dir)
+        if kind not in ("failure", "end"):
+            # run.json follows the checkpoints, so that a run killed later
+            # still says how far it got (its status stays "running").
+            progress_info()
+            out.write_run_json(info)
         return path
 
     def collect_broken() -> None:
@@ -165,11 +278,6 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         out.write_probes(sim.take_probe_rows())
         out.write_bodies(sim.take_body_rows())
 
-    def write_outputs() -> None:
-        out.write_frame(sim)
-        out.write_diagnostics(sim.diagnostics())
-        out.write_solid_metrics(sim)
-
     def frame_due() -> bool:
         """The core stands at an output time whose frame is not written yet."""
         at_output = ((resume is None and sim.time == t0)
@@ -177,35 +285,45 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         return at_output and not out.has_frame_at(sim.time)
 
     status, error = "failed", None
+    times = output_times(t0, end, case.output.interval)
     try:
-        if resume is None:
-            write_outputs()
-        for t_out in output_times(t0, end, case.output.interval):
-            while sim.time < t_out - 1e-9 * sim.dt:
-                chunk = sim.advance(t_out, max_wall_seconds=REFRESH_SECONDS,
-                                    max_steps=ckpt.steps_to_next(sim.step_count))
-                ppe_total += int(chunk.get("ppe_iterations_total", 0))
-                ppe_max = max(ppe_max, int(chunk.get("ppe_iterations_max", 0)))
-                fallbacks += int(chunk.get("ppe_fallbacks", 0))
-                reporter.update(sim.time, chunk, sim.step_count)
+        with _Interrupts() as interrupts:
+            try:
+                if frame_due():
+                    out.write_output_time(sim)
+                    if ckpt.at_outputs and times:
+                        checkpoint("output")
+                for k, t_out in enumerate(times):
+                    while sim.time < t_out - 1e-9 * sim.dt:
+                        chunk = sim.advance(t_out, max_wall_seconds=REFRESH_SECONDS,
+                                            max_steps=ckpt.steps_to_next(sim.step_count))
+                        ppe_total += int(chunk.get("ppe_iterations_total", 0))
+                        ppe_max = max(ppe_max, int(chunk.get("ppe_iterations_max", 0)))
+                        fallbacks += int(chunk.get("ppe_fallbacks", 0))
+                        reporter.update(sim.time, chunk, sim.step_count)
+                        collect_broken()
+                        interrupts.check()
+                        if not chunk.get("steps", 0):
+                            break  # the core made no progress: do not spin
+                        if sim.time < t_out - 1e-9 * sim.dt and ckpt.due(sim.step_count):
+                            checkpoint("periodic")
+                            interrupts.check()
+                    out.write_output_time(sim)
+                    if k + 1 < len(times) and ckpt.due(sim.step_count, at_output=True):
+                        checkpoint("output")
+                    interrupts.check()
+                checkpoint("end")
+                status = "completed"
+            except KeyboardInterrupt:
+                # Taken at a safe point (or raised by a write itself, which
+                # then undid its output time): every file is whole.
                 collect_broken()
-                if not chunk.get("steps", 0):
-                    break  # the core made no progress: do not spin
-                if sim.time < t_out - 1e-9 * sim.dt and ckpt.due(sim.step_count):
-                    checkpoint("periodic")
-            write_outputs()
-            if ckpt.due(sim.step_count):
-                checkpoint("periodic")
-        checkpoint("end")
-        status = "completed"
+                if frame_due():
+                    out.write_output_time(sim)
+                checkpoint("interrupt")
+                raise
     except KeyboardInterrupt as e:
         status, error = "interrupted", "interrupted by the user"
-        collect_broken()
-        # Interrupted between reaching an output time and writing it: write
-        # it now, as the resumed run starts after the checkpoint's time.
-        if frame_due():
-            write_outputs()
-        checkpoint("interrupt")
         e.run_dir = str(out.dir)
         raise
     except BaseException as e:
@@ -218,26 +336,11 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
         raise
     finally:
         reporter.close()
-        wall = wall_before + _time.perf_counter() - wall0
-        steps = sim.step_count  # the core's count: also a chunk that failed half-way
-        run_steps = steps - step0
-        this_wall = _time.perf_counter() - wall0
-        info.update(
-            status=status, error=error, end_time=_now(), sim_time_end=sim.time,
-            wall_seconds=wall, steps=steps,
-            steps_per_second=run_steps / this_wall if this_wall > 0 else 0.0,
-            particle_steps_per_second=run_steps * n / this_wall if this_wall > 0 else 0.0,
-            ppe_iterations_max=ppe_max, ppe_iterations_total=ppe_total,
-            ppe_fallbacks=fallbacks, frames=out.frames,
-        )
-        try:
-            out.write_run_json(info)
-        except OSError as e:
-            if status == "completed":
-                raise
-            # A full disk must not hide why the run stopped.
-            print(f"demps: warning: could not write run.json: {e}", file=sys.stderr)
+        progress_info()
+        info.update(status=status, error=error, end_time=_now())
+        _write_last_run_json(out, info, must=status == "completed")
 
+    steps = sim.step_count
     result = RunResult(out_dir=str(out.dir), status=status, time=sim.time, steps=steps,
                        frames=out.frames, wall_seconds=info["wall_seconds"],
                        steps_per_second=info["steps_per_second"],
@@ -246,6 +349,27 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
     if not quiet:
         print(summary_text(result, n), file=sys.stdout, flush=True)
     return result
+
+
+def _write_last_run_json(out: RunOutput, info: dict, must: bool) -> None:
+    """run.json at the end of a run, also on a full disk: if the atomic write
+    finds no room for its temporary copy, run.json is rewritten in place,
+    compact (the old file's blocks are freed first), so that it says how
+    the run ended."""
+    try:
+        out.write_run_json(info)
+        return
+    except OSError as e:
+        if must:
+            raise
+        first = e
+    path = out.dir / "run.json"
+    try:
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(json.dumps(info, separators=(",", ":"), allow_nan=True) + "\n")
+    except OSError:
+        # A full disk must not hide why the run stopped.
+        print(f"demps: warning: could not write run.json: {first}", file=sys.stderr)
 
 
 def _is_output_time(t: float, interval: float, dt: float) -> bool:

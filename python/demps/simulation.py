@@ -23,6 +23,7 @@ Energies (fluid particles only, 2D per unit depth), with m = rho l0^dim:
 
 from __future__ import annotations
 
+import json
 import math
 from abc import ABC, abstractmethod
 from pathlib import Path
@@ -141,6 +142,9 @@ class CoreRun(ABC):
     #: Every run sets `broken_total` (bonds broken so far, counted by
     #: `take_broken`) and `initial_bonds`.
     front_state: tuple[str, ...] = ("broken_total", "initial_bonds")
+    #: ... and those kept as JSON text: values that are no scalars (None, a
+    #: dict), such as the last step's statistics that diagnostics.csv reads.
+    front_json: tuple[str, ...] = ()
 
     # -- the DEM's contacts (runs with a DEM) --
     def contacts(self) -> dict[str, np.ndarray]:
@@ -156,7 +160,9 @@ class CoreRun(ABC):
         """The complete state: {"core": {name: array}, "front": {attr: value}}
         (what a checkpoint stores; see demps.checkpoint)."""
         return {"core": self.core.get_state(),
-                "front": {k: getattr(self, k) for k in self.front_state}}
+                "front": {**{k: getattr(self, k) for k in self.front_state},
+                          **{k: json.dumps(getattr(self, k), allow_nan=True)
+                             for k in self.front_json}}}
 
     def restore(self, state: dict) -> None:
         """Continue from `state` (of a run of the same case): ValueError naming
@@ -165,18 +171,26 @@ class CoreRun(ABC):
         for k in self.front_state:
             if k in state.get("front", {}):
                 setattr(self, k, type(getattr(self, k))(state["front"][k]))
+        for k in self.front_json:
+            if k in state.get("front", {}):
+                setattr(self, k, json.loads(state["front"][k]))
 
     def run(self, end: float | None = None, progress: bool = True,
-            out_dir: str | Path | None = None, quiet: bool = False):
+            out_dir: str | Path | None = None, quiet: bool = False, force: bool = False):
         """Run to `end` (default: the case's time.end) writing output to
-        `out_dir` (default: the case's output.directory). See `demps.runner.run`."""
-        return run_loop(self, end=end, out_dir=out_dir, progress=progress, quiet=quiet)
+        `out_dir` (default: the case's output.directory); force: replace a
+        run that is there. See `demps.runner.run`."""
+        return run_loop(self, end=end, out_dir=out_dir, progress=progress, quiet=quiet,
+                        force=force)
 
 
 class Simulation(CoreRun):
     """A case and its `_core.Simulation`. Build one with `from_case`/`from_file`."""
 
     diagnostics_columns = DIAGNOSTICS_COLUMNS
+    #: diagnostics.csv reads the last step's statistics (max_speed, courant,
+    #: PPE): a resumed run needs them to write the rows the uninterrupted one does.
+    front_json = ("_last_stats",)
 
     def __init__(self, case: Case, particles: Particles, core_sim: Any):
         self.case = case
