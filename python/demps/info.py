@@ -2,8 +2,9 @@
 
 Reads what a run leaves behind, each file optional except run.json:
 
-* run.json: case, versions, status, progress (written at the start and the
-  end of a run);
+* run.json: case, versions, status, progress (written at the start, at
+  every checkpoint and at the end of a run; "running" with no live run
+  holding the directory's lock means the run was killed);
 * diagnostics.csv: its last row, under readable names;
 * failure.json: what stopped a failed run (keys what, message, step, time,
   particle, position, checkpoint; any of them may be missing or null);
@@ -24,6 +25,7 @@ from typing import Any
 from .case import CaseError
 from .checkpoint import CHECKPOINT_DIR, list_checkpoints, step_of
 from .progress import format_duration
+from .rundir import RunLock, lock_owner
 from .runner import FAILURE_JSON
 
 __all__ = ["COLUMN_LABELS", "RUN_JSON", "FAILURE_JSON", "CHECKPOINT_DIR", "read_run_json",
@@ -169,6 +171,19 @@ def _failure_lines(f: dict | str, run_dir: Path) -> list[str]:
     return out
 
 
+def _running_status(run_dir: Path) -> str:
+    """What run.json's "running" means: a live run holds the directory's
+    lock; a run killed (or on a machine that went down) holds none."""
+    if RunLock.is_held(run_dir):
+        o = lock_owner(run_dir) or {}
+        who = ", ".join(x for x in (f"pid {o['pid']}" if "pid" in o else "",
+                                    f"on {o['host']}" if o.get("host") else "",
+                                    f"since {o['since']}" if o.get("since") else "") if x)
+        return f"running ({who})" if who else "running"
+    return (f"stopped without a word (killed, or its machine went down); the counts below "
+            f"are those of its last checkpoint: continue with `demps resume {run_dir}`")
+
+
 def summary(run_dir: str | Path) -> str:
     """The text `demps info RUN` prints."""
     run_dir = Path(run_dir)
@@ -194,8 +209,7 @@ def summary(run_dir: str | Path) -> str:
     status = info.get("status", "unknown")
     failure = read_failure(run_dir)
     if status == "running":
-        status = "running (or stopped without a word: run.json is written at the start and " \
-                 "the end of a run)"
+        status = _running_status(run_dir)
     out.append(f"status       {status}")
 
     row = last_diagnostics(run_dir)

@@ -63,7 +63,7 @@ def resume_run(run_dir: str | Path, *, checkpoint: str | Path | None = None,
     if not run_dir.is_dir():
         raise FileNotFoundError(2, "no such run directory", str(run_dir))
     with RunLock(run_dir).acquire("resume") as lock:
-        ck = _checkpoint_to_resume(run_dir, checkpoint, quiet)
+        ck = _checkpoint_to_resume(run_dir, checkpoint)
         end = float(ck.run.get("end", ck.case["time"]["end"])) if end is None else float(end)
         if not end > ck.time:
             raise CheckpointError(f"{ck.path}: the checkpoint is at t = {ck.time:.6g} s, the end "
@@ -80,7 +80,7 @@ def resume_run(run_dir: str | Path, *, checkpoint: str | Path | None = None,
                    lock=lock)
 
 
-def _checkpoint_to_resume(run_dir: Path, given: str | Path | None, quiet: bool) -> Checkpoint:
+def _checkpoint_to_resume(run_dir: Path, given: str | Path | None) -> Checkpoint:
     """The checkpoint to resume run_dir from (see resume_run)."""
     expected = _run_identity(run_dir)
     if given is not None:
@@ -101,9 +101,8 @@ def _checkpoint_to_resume(run_dir: Path, given: str | Path | None, quiet: bool) 
         except CheckpointError as e:
             skipped.append(str(e))
             continue
-        if not quiet:
-            for why in skipped:
-                print(f"demps: warning: skipped {why}", file=sys.stderr, flush=True)
+        for why in skipped:  # said also with --quiet: a damaged file is news
+            print(f"demps: warning: skipped {why}", file=sys.stderr, flush=True)
         return ck
     raise CheckpointError(skipped[0] + (f" (and {len(skipped) - 1} older checkpoint(s) "
                                         f"cannot be used either)" if len(skipped) > 1 else ""))

@@ -93,7 +93,9 @@ def named_os_error(e: OSError, path: str | Path) -> OSError:
     """`e` with the file it concerns (an error of write() names none)."""
     if e.filename is not None:
         return e
-    return type(e)(e.errno, e.strerror or os.strerror(e.errno or 0), str(path))
+    if e.errno is None:  # h5py's errors carry a message only
+        return OSError(0, str(e), str(path))
+    return type(e)(e.errno, e.strerror or os.strerror(e.errno), str(path))
 
 
 def atomic_write(path: str | Path, data: str | bytes, *, fsync: bool = False) -> None:
