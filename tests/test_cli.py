@@ -452,9 +452,10 @@ def test_info_on_a_real_run(tiny, tmp_path):
     assert any(ln.startswith("  Courant number") for ln in lines)
     assert any(ln.startswith("  kinetic energy") and ln.endswith(" J/m") for ln in lines)
     assert "failure" not in stdout
-    # The checkpoint every run writes at its end, there to resume from.
-    i = lines.index("checkpoints  1, newest last:")
-    assert lines[i + 1].startswith(f"             step {info['steps']}: checkpoints/step_")
+    # The checkpoints of the last output times (the end's the newest), there
+    # to resume from.
+    i = lines.index("checkpoints  2, newest last:")
+    assert lines[i + 2].startswith(f"             step {info['steps']}: checkpoints/step_")
 
 
 def write_run(d, run=None, failure=None, diagnostics=None, checkpoints=()):
@@ -553,7 +554,15 @@ def test_info_tolerates_missing_pieces(tmp_path, capsys):
                   diagnostics="time,dt\n0.0,0.001\n0.05,0.001\n")
     assert cli.main(["info", str(d)]) == 0
     out = capsys.readouterr().out
-    assert "status       running" in out and "progress     t = 0.05 s" in out
+    # ... but nobody holds the directory's lock: the run was killed
+    assert "status       stopped without a word (killed" in out
+    assert "progress     t = 0.05 s" in out
+    from demps.rundir import RunLock
+
+    with RunLock(d).acquire():
+        assert cli.main(["info", str(d)]) == 0
+    out = capsys.readouterr().out
+    assert f"status       running (pid {os.getpid()}, on " in out
 
 
 @pytest.mark.parametrize("content,problem", [

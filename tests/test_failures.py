@@ -119,6 +119,10 @@ def test_a_run_that_succeeds_after_a_failure_removes_the_old_report(tmp_path):
     out = tmp_path / "run"
     out.mkdir()
     (out / "failure.json").write_text("{}")
-    open_simulation(load_case(MUD).with_overrides(end=0.005, directory=str(out))).run(quiet=True)
+    case = load_case(MUD).with_overrides(end=0.005, directory=str(out))
+    with pytest.raises(ValueError, match="holds the output of a run already"):
+        open_simulation(case).run(quiet=True)
+    open_simulation(case).run(quiet=True, force=True)
     assert not (out / "failure.json").exists()
-    assert [read_checkpoint(p).kind for p in list_checkpoints(out)] == ["end"]
+    # the newest two of the checkpoints at t = 0, 2, 4 ms and at the end
+    assert [read_checkpoint(p).kind for p in list_checkpoints(out)] == ["output", "end"]

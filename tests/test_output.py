@@ -184,9 +184,13 @@ def test_run_output_frames(tmp_path, dim):
     assert f.time == 0.5 and set(f.point_data) == set(OUTPUT_FIELDS)
     assert f.point_data["velocity"].shape == (5, 3)
     np.testing.assert_array_equal(f.point_data["velocity"][:, :dim], 2.0)
-    # a new run in the same directory starts a fresh series
-    RunOutput(tmp_path / "run", ["pressure"])
-    assert not list((tmp_path / "run" / "frames").glob("particles_*.vtu"))
+    # a resume after the first frame: the second goes, from the .pvd too
+    mark = {"frames": 1, "diagnostics.csv": out.csv.size}
+    again = RunOutput(tmp_path / "run", OUTPUT_FIELDS, resume=mark)
+    assert [p.name for p in (tmp_path / "run" / "frames").glob("particles_*.vtu")] == \
+        ["particles_000000.vtu"]
+    assert [t for t, _ in read_pvd(tmp_path / "run" / "particles.pvd")] == [0.0]
+    assert again.frames == 1 and again.mark() == mark
 
 
 def test_plot_frames(tmp_path):

@@ -66,7 +66,8 @@ def compare(case: Case, models: Sequence[str], out: str | Path, *, threads: int 
         c = case.with_overrides(framework=m, directory=str(out / m))
         if not quiet:
             print(f"demps: compare: {m}", flush=True)
-        r = run_case(c, threads=threads, progress=progress, quiet=quiet)
+        # The runs under `out` are this comparison's own: a new one replaces them.
+        r = run_case(c, threads=threads, progress=progress, quiet=quiet, force=True)
         runs[m], wall[m] = Path(r.out_dir), r.wall_seconds
     table = {m: read_solid_metrics(d) for m, d in runs.items()}
     impacts = [impact_time(rows) for rows in table.values()]
