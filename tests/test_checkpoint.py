@@ -169,7 +169,7 @@ def test_a_run_killed_at_any_instant_resumes_from_its_last_complete_checkpoint(t
     # Kill it after bonds began to break (the checkpoint at step 600 exists)
     # while it writes the next checkpoint if the poll catches that (its .tmp
     # file exists for a few ms), else at whatever instant the poll ends.
-    while not (run / "checkpoints" / "step_00000600.h5").exists():
+    while not list((run / "checkpoints").glob("step_00000600.*")):
         assert p.poll() is None and time.monotonic() < deadline, "the run ended before the kill"
         time.sleep(0.005)
     spin = time.monotonic() + 1.0
@@ -262,10 +262,11 @@ def test_a_checkpoint_write_leaves_the_previous_one_when_it_cannot_finish(tmp_pa
     sim = open_simulation(case_with_checkpoints("cases/mud_drop.toml", 0, end=0.005, out=run))
     sim.run(quiet=True)
     before = list_checkpoints(run)
-    assert len(before) == 1
+    assert before
     monkeypatch.setattr(type(sim), "state", lambda self: {"core": {"x": object()}, "front": {}})
-    with pytest.raises(TypeError):
-        write_checkpoint(run, sim, kind="periodic", run={})
+    for packed in (False, True):
+        with pytest.raises(TypeError):
+            write_checkpoint(run, sim, kind="periodic", run={}, packed=packed)
     assert list_checkpoints(run) == before
     assert not [p.name for p in (run / "checkpoints").iterdir() if p.suffix == ".tmp"]
     read_checkpoint(before[0])

@@ -141,7 +141,7 @@ def assert_same_files(a: Path, b: Path) -> None:
             jb["case"].get("output", {}).pop("directory", None)
             if ja != jb:
                 differ.append(f"run.json: {[k for k in ja if ja.get(k) != jb.get(k)]}")
-        elif name.endswith(".h5"):
+        elif name.endswith((".h5", ".ckpt")):
             ka, kb = read_checkpoint(pa), read_checkpoint(pb)
             bad = [k for k in ka.state if not np.array_equal(ka.state[k], kb.state[k])]
             ra = {k: v for k, v in ka.run.items() if k not in CHECKPOINT_WALL_CLOCK}

@@ -61,9 +61,12 @@ def test_a_second_run_into_a_busy_directory_is_refused_naming_it_and_the_owner(t
     assert (run / LOCK_NAME).is_file() and not RunLock.is_held(run)
     info = demps("info", run).stdout
     assert "stopped without a word" in info and f"demps resume {run}" in info
-    # run.json follows the checkpoints: it says how far the killed run got.
+    # run.json follows the checkpoints (once a second): it says about how
+    # far the killed run got.
     ck = read_checkpoint(list_checkpoints(run)[-1])
-    assert f"{ck.step} steps" in info and f"{ck.outputs['frames']} frames" in info, info
+    progress = next(ln for ln in info.splitlines() if ln.startswith("progress"))
+    steps, frames = (int(progress.split(f" {w},")[0].split()[-1]) for w in ("steps", "frames"))
+    assert 0 < steps <= ck.step and 0 < frames <= ck.outputs["frames"], (progress, ck.step)
     r = demps("resume", run, "--end", f"{ck.time + 0.01:.4f}", "--quiet")
     assert r.returncode == 0, r.stderr
 

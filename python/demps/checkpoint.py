@@ -1,8 +1,9 @@
-"""Checkpoints: the complete state of a run in one HDF5 file.
+"""Checkpoints: the complete state of a run in one file (HDF5, or packed).
 
 A run directory keeps them in ``checkpoints/``::
 
-    checkpoints/step_00001200.h5           at output times, periodic, at the end, on Ctrl-C
+    checkpoints/step_00001200.ckpt         at an output time (packed layout, below)
+    checkpoints/step_00001234.h5           periodic, at the end, on Ctrl-C
     checkpoints/failure_step_00001234.h5   the state in which a run failed
 
 Layout of a file (open it with h5py to inspect a run)::
@@ -24,11 +25,19 @@ Layout of a file (open it with h5py to inspect a run)::
                  taken: `frames`, and the length in bytes of each CSV file
                  the run appends to (a resume cuts them back to it)
 
+The checkpoints at output times (kind `output`), being many, are written in
+a packed layout instead, `step_XXXXXXXX.ckpt`, several times faster than
+h5py writes the HDF5 one: the bytes ``DEMPS-CHECKPOINT\n``, one line of JSON
+(`attrs`: every attribute above; `front`, `run`, `outputs`: the groups;
+`arrays`: each state array's name, dtype, shape and byte offset;
+`case_bytes`, `state_bytes`), the case JSON, then the state arrays back to
+back. `read_checkpoint` reads either.
+
 A run is resumed by rebuilding it from /case and giving it /state: nothing
 else enters the next step, so the resumed run repeats the uninterrupted one
-bit for bit. Every file is written under a temporary name, flushed to disk
-and then renamed, so a kill at any instant leaves the previous checkpoint
-complete and readable.
+bit for bit. Every file is written under a temporary name and then renamed
+(those not at output times flushed to the disk first), so a kill at any
+instant leaves the previous checkpoint complete and readable.
 
 Verified on reading (format_version 2):
 
@@ -67,7 +76,9 @@ __all__ = ["CHECKPOINT_DIR", "FORMAT", "FORMAT_VERSION", "Checkpoint", "Checkpoi
 CHECKPOINT_DIR = "checkpoints"
 FORMAT = "demps-checkpoint"
 FORMAT_VERSION = 2
-_NAME = re.compile(r"^(failure_)?step_(\d+)\.h5$")
+_NAME = re.compile(r"^(failure_)?step_(\d+)\.(h5|ckpt)$")
+#: first bytes of a checkpoint in the packed layout
+PACKED_MAGIC = b"DEMPS-CHECKPOINT\n"
 
 
 class CheckpointError(ValueError):
@@ -142,8 +153,9 @@ def _h5py():
     return h5py
 
 
-def checkpoint_path(run_dir: str | Path, step: int, failure: bool = False) -> Path:
-    name = f"{'failure_' if failure else ''}step_{int(step):08d}.h5"
+def checkpoint_path(run_dir: str | Path, step: int, failure: bool = False,
+                    packed: bool = False) -> Path:
+    name = f"{'failure_' if failure else ''}step_{int(step):08d}.{'ckpt' if packed else 'h5'}"
     return Path(run_dir) / CHECKPOINT_DIR / name
 
 
@@ -161,19 +173,24 @@ def _fsync_dir(d: Path) -> None:
 
 
 def write_checkpoint(run_dir: str | Path, sim, *, kind: str, run: dict,
-                     outputs: dict | None = None, fsync: bool = True) -> Path:
+                     outputs: dict | None = None, fsync: bool = True, packed: bool = False,
+                     fingerprint: str | None = None) -> Path:
     """Write the state of `sim` (a demps.Simulation or DemSimulation) into
     run_dir/checkpoints; returns the file. `run`: the run counters;
     `outputs`: what the run directory holds at this state (RunOutput.mark);
     fsync: flush the file to the disk before it replaces anything (a kill
-    of the process needs none, a crash of the machine does)."""
-    h5py = _h5py()
-    path = checkpoint_path(run_dir, sim.step_count, failure=kind == "failure")
+    of the process needs none, a crash of the machine does); packed: the
+    fast layout, step_XXXXXXXX.ckpt (see the module's docstring);
+    fingerprint: the case's, if the caller has it already."""
+    path = checkpoint_path(run_dir, sim.step_count, failure=kind == "failure", packed=packed)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + TMP_SUFFIX)
-    state = sim.state()
     try:
-        _write(h5py, tmp, sim, kind, state, run, outputs or {})
+        contents = _contents(sim, kind, sim.state(), run, outputs or {}, fingerprint)
+        if packed:
+            _write_packed(tmp, *contents)
+        else:
+            _write_hdf5(_h5py(), tmp, *contents)
         if fsync:
             with open(tmp, "rb+") as fh:
                 os.fsync(fh.fileno())
@@ -212,16 +229,19 @@ def _checksum(attrs: dict, case_json: str, state: dict, front: dict, run: dict,
     part("attrs", attrs)
     h.update(b"case:" + case_json.encode() + b"\n")
     for name in sorted(state):
-        a = np.ascontiguousarray(state[name])
+        a = np.asarray(state[name])
         h.update(f"state:{name}:{a.dtype.str}:{a.shape}\n".encode())
-        h.update(a.tobytes())
+        h.update(a.tobytes())  # C order, whatever the array's layout
     part("front", front)
     part("run", run)
     part("outputs", outputs)
     return h.hexdigest()
 
 
-def _write(h5py, tmp: Path, sim, kind: str, state: dict, run: dict, outputs: dict) -> None:
+def _contents(sim, kind: str, state: dict, run: dict, outputs: dict,
+              fingerprint: str | None) -> tuple[dict, str, dict, dict, dict, dict]:
+    """(attrs with their checksum, case JSON, state arrays, front, run,
+    outputs): what either layout stores."""
     resolved = sim.case.resolved()
     attrs = {
         "format": FORMAT, "format_version": FORMAT_VERSION, "demps_version": __version__,
@@ -229,14 +249,23 @@ def _write(h5py, tmp: Path, sim, kind: str, state: dict, run: dict, outputs: dic
         "step": int(sim.step_count), "dt": float(sim.dt), "dim": int(sim.case.dim),
         "framework": sim.case.framework, "num_particles": int(sim.num_particles),
         "created": datetime.now(timezone.utc).astimezone().isoformat(timespec="seconds"),
-        "case_source": str(sim.case.source), "fingerprint": case_fingerprint(resolved),
+        "case_source": str(sim.case.source),
+        "fingerprint": fingerprint or case_fingerprint(resolved),
     }
     case_json = json.dumps(resolved)
     core = {k: np.asarray(v) for k, v in state["core"].items()}
+    for k, a in core.items():
+        if a.dtype.kind not in "biuf":  # bytes of objects would be addresses
+            raise TypeError(f"state array {k}: dtype {a.dtype} is not a number type")
     front = {k: _attr_value(v) for k, v in state["front"].items()}
     run = {k: _attr_value(v) for k, v in run.items()}
     outputs = {k: _attr_value(v) for k, v in outputs.items()}
     attrs["checksum"] = _checksum(attrs, case_json, core, front, run, outputs)
+    return attrs, case_json, core, front, run, outputs
+
+
+def _write_hdf5(h5py, tmp: Path, attrs: dict, case_json: str, core: dict, front: dict,
+                run: dict, outputs: dict) -> None:
     with h5py.File(tmp, "w") as f:
         for k, v in attrs.items():
             f.attrs[k] = v
@@ -250,35 +279,97 @@ def _write(h5py, tmp: Path, sim, kind: str, state: dict, run: dict, outputs: dic
                 gr.attrs[k] = v
 
 
+def _write_packed(tmp: Path, attrs: dict, case_json: str, core: dict, front: dict, run: dict,
+                  outputs: dict) -> None:
+    """The packed layout: PACKED_MAGIC, one line of JSON (every attribute and
+    group of the HDF5 layout, and `arrays`: each state array's name, dtype,
+    shape and byte offset, `case_bytes`), the case JSON, then the state
+    arrays back to back. One write of one file, no HDF5 object to make:
+    what makes a checkpoint at every output time cheap."""
+    index, offset = [], 0
+    for name, a in core.items():
+        index.append([name, a.dtype.str, list(a.shape), offset])
+        offset += a.nbytes
+    case_bytes = case_json.encode()
+    header = {"attrs": {k: _plain(v) for k, v in attrs.items()}, "front": front, "run": run,
+              "outputs": outputs, "arrays": index, "case_bytes": len(case_bytes),
+              "state_bytes": offset}
+    with open(tmp, "wb") as f:
+        f.write(PACKED_MAGIC + json.dumps(header, allow_nan=True).encode() + b"\n" + case_bytes)
+        for a in core.values():
+            f.write(a.tobytes())
+
+
+def _read_packed(path: Path) -> tuple[dict, str, dict, dict]:
+    """(attrs, case JSON, state, groups) of a file in the packed layout."""
+    with open(path, "rb") as f:
+        if f.read(len(PACKED_MAGIC)) != PACKED_MAGIC:
+            raise ValueError("not a packed checkpoint")
+        header = json.loads(f.readline())
+        case_json = f.read(int(header["case_bytes"])).decode()
+        blob = f.read()
+    if len(blob) != int(header["state_bytes"]):
+        raise ValueError(f"the state has {len(blob)} bytes, the header says "
+                         f"{header['state_bytes']} (a file cut short)")
+    state = {}
+    for name, dtype, shape, off in header["arrays"]:
+        dt = np.dtype(dtype)
+        n = int(np.prod(shape, dtype=np.int64)) * dt.itemsize
+        state[name] = np.frombuffer(blob, dtype=dt, count=n // dt.itemsize,
+                                    offset=off).reshape(tuple(shape)).copy()
+    groups = {g: dict(header.get(g, {})) for g in ("front", "run", "outputs")}
+    return dict(header["attrs"]), case_json, state, groups
+
+
+def _is_packed(path: Path) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return f.read(len(PACKED_MAGIC)) == PACKED_MAGIC
+    except OSError:
+        return False
+
+
+def _check_version(path: Path, a: dict, verify: bool) -> None:
+    if a.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not a demps checkpoint (no format = {FORMAT!r})")
+    version = int(a.get("format_version", -1))
+    if version > FORMAT_VERSION:
+        raise CheckpointError(f"{path}: format_version {a['format_version']} is newer "
+                              f"than this demps reads ({FORMAT_VERSION})")
+    if version < 2 and verify:
+        raise CheckpointError(
+            f"{path}: written by an older demps (format_version {version}) without "
+            f"a checksum, so it cannot be verified; start the run again with "
+            f"`demps run --force`")
+
+
+def _read_hdf5(path: Path, verify: bool) -> tuple[dict, str, dict, dict]:
+    with _h5py().File(path, "r") as f:
+        a = {k: _plain(v) for k, v in f.attrs.items()}
+        _check_version(path, a, verify)
+        case_json = f["case"][()]
+        case_json = case_json.decode() if isinstance(case_json, bytes) else str(case_json)
+        state = {k: np.array(v[()]) for k, v in f["state"].items()}
+        groups = {g: ({k: _plain(v) for k, v in f[g].attrs.items()} if g in f else {})
+                  for g in ("front", "run", "outputs")}
+    return a, case_json, state, groups
+
+
 def read_checkpoint(path: str | Path, *, verify: bool = True) -> Checkpoint:
-    """Read a checkpoint; CheckpointError if it is not one, or (verify) if
-    its contents do not match its checksum."""
-    h5py = _h5py()
+    """Read a checkpoint of either layout; CheckpointError if it is not
+    one, or (verify) if its contents do not match its checksum."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(2, "no such checkpoint", str(path))
     try:
-        with h5py.File(path, "r") as f:
-            a = dict(f.attrs)
-            if a.get("format") != FORMAT:
-                raise CheckpointError(f"{path}: not a demps checkpoint (no format = {FORMAT!r})")
-            version = int(a.get("format_version", -1))
-            if version > FORMAT_VERSION:
-                raise CheckpointError(f"{path}: format_version {a['format_version']} is newer "
-                                      f"than this demps reads ({FORMAT_VERSION})")
-            if version < 2 and verify:
-                raise CheckpointError(
-                    f"{path}: written by an older demps (format_version {version}) without "
-                    f"a checksum, so it cannot be verified; start the run again with "
-                    f"`demps run --force`")
-            case_json = f["case"][()]
-            case_json = case_json.decode() if isinstance(case_json, bytes) else str(case_json)
-            case = json.loads(case_json)
-            if not isinstance(case, dict):
-                raise ValueError("/case is not a table")
-            state = {k: np.array(v[()]) for k, v in f["state"].items()}
-            groups = {g: ({k: _plain(v) for k, v in f[g].attrs.items()} if g in f else {})
-                      for g in ("front", "run", "outputs")}
+        if _is_packed(path):
+            a, case_json, state, groups = _read_packed(path)
+            _check_version(path, a, verify)
+        else:
+            a, case_json, state, groups = _read_hdf5(path, verify)
+        case = json.loads(case_json)
+        if not isinstance(case, dict):
+            raise ValueError("/case is not a table")
     except CheckpointError:
         raise
     except (OSError, KeyError, ValueError, TypeError) as e:
@@ -314,7 +405,7 @@ def step_of(path: str | Path) -> int:
     """The step number in a checkpoint's file name."""
     m = _NAME.match(Path(path).name)
     if m is None:
-        raise CheckpointError(f"{path}: not a checkpoint file name (step_XXXXXXXX.h5)")
+        raise CheckpointError(f"{path}: not a checkpoint file name (step_XXXXXXXX.h5 or .ckpt)")
     return int(m.group(2))
 
 
@@ -342,8 +433,9 @@ def prune_checkpoints(run_dir: str | Path, keep: int) -> None:
     temporary files of writes that a kill cut short."""
     for p in list_checkpoints(run_dir)[:-keep]:
         p.unlink(missing_ok=True)
-    for p in (Path(run_dir) / CHECKPOINT_DIR).glob("*.h5" + TMP_SUFFIX):
-        p.unlink(missing_ok=True)
+    for p in (Path(run_dir) / CHECKPOINT_DIR).glob("*" + TMP_SUFFIX):
+        if _NAME.match(p.name[:-len(TMP_SUFFIX)]):
+            p.unlink(missing_ok=True)
 
 
 class Checkpointer:
@@ -377,8 +469,14 @@ class Checkpointer:
         by_wall = self.every_wall > 0 and self._clock() - self._last_wall >= self.every_wall
         return by_steps or by_wall or (at_output and self.at_outputs)
 
-    def write(self, sim, kind: str, run: dict, outputs: dict | None = None) -> Path:
-        path = write_checkpoint(self.run_dir, sim, kind=kind, run=run, outputs=outputs)
+    def write(self, sim, kind: str, run: dict, outputs: dict | None = None,
+              fingerprint: str | None = None) -> Path:
+        # Those at output times are many: packed, and not flushed to the disk
+        # (a killed process loses nothing without; after a crash of the
+        # machine a torn one fails its checksum and the one before is taken).
+        often = kind == "output"
+        path = write_checkpoint(self.run_dir, sim, kind=kind, run=run, outputs=outputs,
+                                fsync=not often, packed=often, fingerprint=fingerprint)
         self._last_wall = self._clock()
         self._last_step = sim.step_count
         self.written.append(path)

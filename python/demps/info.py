@@ -180,8 +180,9 @@ def _running_status(run_dir: Path) -> str:
                                     f"on {o['host']}" if o.get("host") else "",
                                     f"since {o['since']}" if o.get("since") else "") if x)
         return f"running ({who})" if who else "running"
-    return (f"stopped without a word (killed, or its machine went down); the counts below "
-            f"are those of its last checkpoint: continue with `demps resume {run_dir}`")
+    return (f"stopped without a word (killed, or its machine went down); its counts are "
+            f"from run.json's last update, at most a second before its last checkpoint: "
+            f"continue with `demps resume {run_dir}`")
 
 
 def summary(run_dir: str | Path) -> str:

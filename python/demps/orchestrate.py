@@ -18,6 +18,7 @@ from pathlib import Path
 from .case import Case
 from .checkpoint import (CHECKPOINT_DIR, Checkpoint, CheckpointError, case_differences,
                          case_fingerprint, list_checkpoints, read_checkpoint, step_of)
+from .output import RunOutput, read_pvd
 from .rundir import RunLock
 from .dem_simulation import DemSimulation
 from .frameworks import Engine
@@ -91,7 +92,8 @@ def _checkpoint_to_resume(run_dir: Path, given: str | Path | None) -> Checkpoint
     found = list_checkpoints(run_dir)
     if not found:
         raise CheckpointError(f"{run_dir}: no checkpoint to resume from in "
-                              f"{run_dir / CHECKPOINT_DIR}")
+                              f"{run_dir / CHECKPOINT_DIR} (a run stopped before its first "
+                              f"one: start it again with `demps run --force`)")
     skipped = []
     for path in reversed(found):
         try:
@@ -148,6 +150,11 @@ def _check_reached(ck: Checkpoint, run_dir: Path) -> None:
         raise CheckpointError(f"{ck.path}: records no outputs (not written by `demps run`)")
     for name, size in ck.outputs.items():
         if name == "frames":
+            pvd = run_dir / RunOutput.PVD_NAME
+            have = len(read_pvd(pvd)) if pvd.is_file() else 0
+            if have < int(size):
+                raise CheckpointError(f"{ck.path}: the run directory does not reach it: "
+                                      f"{pvd.name} lists {have} frames, {size} when it was taken")
             continue
         have = (run_dir / name).stat().st_size if (run_dir / name).is_file() else 0
         if have < int(size):

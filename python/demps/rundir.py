@@ -38,7 +38,7 @@ OWN_FILES = ("run.json", "case.toml", "failure.json", "particles.pvd", "contacts
              "bodies.csv")
 #: (sub-directory, file-name pattern) of the other files demps writes.
 OWN_PATTERNS = (("frames", re.compile(r"^(particles|contacts)_\d{6}\.vtu$")),
-                ("checkpoints", re.compile(r"^(failure_)?step_\d+\.h5$")))
+                ("checkpoints", re.compile(r"^(failure_)?step_\d+\.(h5|ckpt)$")))
 
 
 class RunDirError(ValueError):

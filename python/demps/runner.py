@@ -42,6 +42,8 @@ __all__ = ["RunResult", "output_times", "run"]
 
 #: wall-clock budget of one `advance` call: the progress refresh period
 REFRESH_SECONDS = 0.5
+#: wall-clock time between two updates of a running run's run.json
+PROGRESS_SECONDS = 1.0
 
 
 @dataclass
@@ -166,18 +168,21 @@ def run(sim, *, end: float | None = None, out_dir: str | Path | None = None,
     if own_lock:
         lock = RunLock(out_path).acquire("resume" if resume is not None else "run")
     try:
-        source = Path(case.source) if case.source else None
-        if resume is None:
-            _claim(out_path, source, force)
-        return _run_locked(sim, case, spec, end, t0, out_path, source, progress, quiet,
-                           stream, resume)
+        # Ctrl-C from here on waits for a safe point of the loop: none comes
+        # half-way through clearing the directory or cutting its files back.
+        with _Interrupts() as interrupts:
+            source = Path(case.source) if case.source else None
+            if resume is None:
+                _claim(out_path, source, force)
+            return _run_locked(sim, case, spec, end, t0, out_path, source, progress, quiet,
+                               stream, resume, interrupts)
     finally:
         if own_lock:
             lock.release()
 
 
 def _run_locked(sim, case, spec, end, t0, out_path, source, progress, quiet, stream,
-                resume) -> RunResult:
+                resume, interrupts: _Interrupts) -> RunResult:
     out = RunOutput(out_path, case.output.fields, columns=sim.diagnostics_columns,
                     contacts=spec.contacts, solids=spec.solid_metrics, grains=spec.dry,
                     probes=sim.probe_columns, bodies=sim.body_columns,
@@ -258,12 +263,17 @@ def _run_locked(sim, case, spec, end, t0, out_path, source, progress, quiet, str
             ppe_iterations_max=ppe_max, ppe_iterations_total=ppe_total,
             ppe_fallbacks=fallbacks, frames=out.frames)
 
+    last_progress = [-math.inf]
+
     def checkpoint(kind: str) -> Path:
-        path = ckpt.write(sim, kind, counters(), out.mark())
+        path = ckpt.write(sim, kind, counters(), out.mark(), fingerprint=info["fingerprint"])
         info["checkpoint"] = os.path.relpath(path, out.dir)
-        if kind not in ("failure", "end"):
-            # run.json follows the checkpoints, so that a run killed later
-            # still says how far it got (its status stays "running").
+        now = _time.perf_counter()
+        if kind not in ("failure", "end") and now - last_progress[0] >= PROGRESS_SECONDS:
+            # run.json follows the checkpoints (at most once a second), so that
+            # a run killed later still says about how far it got (its status
+            # stays "running").
+            last_progress[0] = now
             progress_info()
             out.write_run_json(info)
         return path
@@ -287,41 +297,40 @@ def _run_locked(sim, case, spec, end, t0, out_path, source, progress, quiet, str
     status, error = "failed", None
     times = output_times(t0, end, case.output.interval)
     try:
-        with _Interrupts() as interrupts:
-            try:
-                if frame_due():
-                    out.write_output_time(sim)
-                    if ckpt.at_outputs and times:
-                        checkpoint("output")
-                for k, t_out in enumerate(times):
-                    while sim.time < t_out - 1e-9 * sim.dt:
-                        chunk = sim.advance(t_out, max_wall_seconds=REFRESH_SECONDS,
-                                            max_steps=ckpt.steps_to_next(sim.step_count))
-                        ppe_total += int(chunk.get("ppe_iterations_total", 0))
-                        ppe_max = max(ppe_max, int(chunk.get("ppe_iterations_max", 0)))
-                        fallbacks += int(chunk.get("ppe_fallbacks", 0))
-                        reporter.update(sim.time, chunk, sim.step_count)
-                        collect_broken()
-                        interrupts.check()
-                        if not chunk.get("steps", 0):
-                            break  # the core made no progress: do not spin
-                        if sim.time < t_out - 1e-9 * sim.dt and ckpt.due(sim.step_count):
-                            checkpoint("periodic")
-                            interrupts.check()
-                    out.write_output_time(sim)
-                    if k + 1 < len(times) and ckpt.due(sim.step_count, at_output=True):
-                        checkpoint("output")
+        try:
+            if frame_due():
+                out.write_output_time(sim)
+                if ckpt.at_outputs and times:
+                    checkpoint("output")
+            for k, t_out in enumerate(times):
+                while sim.time < t_out - 1e-9 * sim.dt:
+                    chunk = sim.advance(t_out, max_wall_seconds=REFRESH_SECONDS,
+                                        max_steps=ckpt.steps_to_next(sim.step_count))
+                    ppe_total += int(chunk.get("ppe_iterations_total", 0))
+                    ppe_max = max(ppe_max, int(chunk.get("ppe_iterations_max", 0)))
+                    fallbacks += int(chunk.get("ppe_fallbacks", 0))
+                    reporter.update(sim.time, chunk, sim.step_count)
+                    collect_broken()
                     interrupts.check()
-                checkpoint("end")
-                status = "completed"
-            except KeyboardInterrupt:
-                # Taken at a safe point (or raised by a write itself, which
-                # then undid its output time): every file is whole.
-                collect_broken()
-                if frame_due():
-                    out.write_output_time(sim)
-                checkpoint("interrupt")
-                raise
+                    if not chunk.get("steps", 0):
+                        break  # the core made no progress: do not spin
+                    if sim.time < t_out - 1e-9 * sim.dt and ckpt.due(sim.step_count):
+                        checkpoint("periodic")
+                        interrupts.check()
+                out.write_output_time(sim)
+                if k + 1 < len(times) and ckpt.due(sim.step_count, at_output=True):
+                    checkpoint("output")
+                interrupts.check()
+            checkpoint("end")
+            status = "completed"
+        except KeyboardInterrupt:
+            # Taken at a safe point (or raised by a write itself, which
+            # then undid its output time): every file is whole.
+            collect_broken()
+            if frame_due():
+                out.write_output_time(sim)
+            checkpoint("interrupt")
+            raise
     except KeyboardInterrupt as e:
         status, error = "interrupted", "interrupted by the user"
         e.run_dir = str(out.dir)
