@@ -43,12 +43,27 @@ CHECKPOINT_WALL_CLOCK = ("wall_seconds", "start_time", "resumed_from")
 #: files in a run directory that are no output: the lock names its holder
 NOT_COMPARED = (".demps.lock",)
 
-#: (id, case file, end [s]): small versions of three shipped cases
+#: (id, case file, end [s]): small versions of three shipped cases, and the
+#: mud drop as rigid bodies with two probes (bodies.csv, probes.csv: a row
+#: per step); RIGID_PROBES is written by the `cases` fixture
+RIGID_PROBES = "mud_drop_rigid_probes.toml"
 CASES = [
     ("mud_drop", "cases/mud_drop.toml", 0.05),
     ("dam_break", "cases/dam_break.toml", 0.1),
     ("dem_lump_drop", "cases/dem_lump_drop.toml", 0.05),
+    ("mud_drop_rigid_probes", RIGID_PROBES, 0.03),
 ]
+PROBES = """
+[[probes]]
+name = "floor"
+kind = "pressure"
+position = [0.39, 0.0]
+
+[[probes]]
+name = "gauge"
+kind = "gauge"
+x = 0.2
+"""
 
 # The child: SIGINT back to Python's own KeyboardInterrupt (a child started
 # from a background job inherits SIG_IGN, which Python keeps), then the CLI.
@@ -156,13 +171,28 @@ def assert_same_files(a: Path, b: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def references(tmp_path_factory):
+def cases(tmp_path_factory) -> dict[str, str]:
+    """The case file of each CASES id (the rigid one with probes written here)."""
+    d = tmp_path_factory.mktemp("cases")
+    text = (ROOT / "cases" / "mud_drop.toml").read_text()
+    assert 'framework = "dem-mps"' in text
+    (d / RIGID_PROBES).write_text(text.replace('framework = "dem-mps"', 'framework = "rigid"')
+                                  + PROBES)
+    return {name: str(d / RIGID_PROBES) if case == RIGID_PROBES else case
+            for name, case, _ in CASES}
+
+
+@pytest.fixture(scope="module")
+def references(tmp_path_factory, cases):
     """The uninterrupted runs, once per case."""
     base = tmp_path_factory.mktemp("uninterrupted")
     refs = {}
-    for name, case, end in CASES:
+    for name, _, end in CASES:
         refs[name] = base / name
-        run_uninterrupted(case, end, refs[name])
+        run_uninterrupted(cases[name], end, refs[name])
+    if "mud_drop_rigid_probes" in refs:
+        r = refs["mud_drop_rigid_probes"]
+        assert (r / "bodies.csv").is_file() and (r / "probes.csv").is_file()
     return refs
 
 
@@ -172,8 +202,8 @@ def _total_rows(ref: Path) -> int:
 
 @pytest.mark.parametrize("name,case,end", CASES, ids=[c[0] for c in CASES])
 def test_a_run_killed_and_interrupted_then_resumed_writes_the_uninterrupted_files(
-        tmp_path, references, name, case, end):
-    ref = references[name]
+        tmp_path, cases, references, name, case, end):
+    ref, case = references[name], cases[name]
     total = _total_rows(ref)  # header + one row per output time
     # A SIGKILL a third of the way, then Ctrl-C at two thirds.
     stops = [(max(3, total // 3), signal.SIGKILL), (max(4, 2 * total // 3), signal.SIGINT)]
