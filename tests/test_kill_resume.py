@@ -175,9 +175,10 @@ def cases(tmp_path_factory) -> dict[str, str]:
     """The case file of each CASES id (the rigid one with probes written here)."""
     d = tmp_path_factory.mktemp("cases")
     text = (ROOT / "cases" / "mud_drop.toml").read_text()
+    dem = text[text.index("\n[dem]\n"):text.index("\n[materials.")]  # the DEM's sub-steps
     assert 'framework = "dem-mps"' in text
     (d / RIGID_PROBES).write_text(text.replace('framework = "dem-mps"', 'framework = "rigid"')
-                                  + PROBES)
+                                  .replace(dem, "") + PROBES)
     return {name: str(d / RIGID_PROBES) if case == RIGID_PROBES else case
             for name, case, _ in CASES}
 
