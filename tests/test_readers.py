@@ -9,7 +9,7 @@ import h5py
 import numpy as np
 import pytest
 
-from demps.checkpoint import list_checkpoints
+from demps.checkpoint import list_checkpoints, read_checkpoint
 from demps.output import read_pvd, read_vtu
 
 pytest.importorskip("demps._core")
@@ -80,7 +80,11 @@ def test_vtk_reads_the_contact_network(mud_run):
 
 
 def test_checkpoints_open_with_h5py(mud_run):
-    (ck,) = list_checkpoints(mud_run)
+    # the newest two: the packed one of the last output time before the
+    # end (demps.checkpoint reads it), and the end's, in HDF5
+    packed, ck = list_checkpoints(mud_run)
+    assert packed.suffix == ".ckpt" and ck.suffix == ".h5"
+    assert read_checkpoint(packed).step == 592
     with h5py.File(ck, "r") as f:
         assert f.attrs["format"] == "demps-checkpoint" and f.attrs["kind"] == "end"
         assert f["state/particles.position"].shape == (1207, 2)
