@@ -135,6 +135,20 @@ def run_with_stops(case: str, end: float, out: Path, stops: list[tuple[int, int]
     return log
 
 
+def _front(k) -> dict:
+    """A checkpoint's /front without what says how the process got there:
+    whether the last step rebuilt the neighbour lists (a resumed run builds
+    them afresh, so its rebuilds fall on other steps; the lists hold every
+    pair either way, and the results are the same bits)."""
+    front = dict(k.front)
+    if "_last_stats" in front:
+        last = json.loads(front["_last_stats"])
+        if isinstance(last, dict):
+            last.pop("neighbour_list_rebuilt", None)
+        front["_last_stats"] = last
+    return front
+
+
 def _files(run: Path) -> dict[str, Path]:
     return {str(p.relative_to(run)): p for p in sorted(run.rglob("*"))
             if p.is_file() and p.name not in NOT_COMPARED}
@@ -162,7 +176,7 @@ def assert_same_files(a: Path, b: Path) -> None:
             ra = {k: v for k, v in ka.run.items() if k not in CHECKPOINT_WALL_CLOCK}
             rb = {k: v for k, v in kb.run.items() if k not in CHECKPOINT_WALL_CLOCK}
             if bad or sorted(ka.state) != sorted(kb.state) or ka.outputs != kb.outputs \
-                    or ra != rb or ka.front != kb.front or ka.kind != kb.kind:
+                    or ra != rb or _front(ka) != _front(kb) or ka.kind != kb.kind:
                 differ.append(f"{name}: state {bad}, outputs {ka.outputs != kb.outputs}, "
                               f"run {ra != rb}, kind {ka.kind}/{kb.kind}")
         elif pa.read_bytes() != pb.read_bytes():
