@@ -137,7 +137,8 @@ def compare(case: Case, models: Sequence[str], out: str | Path, *, threads: int 
     overall = Overall("compare", [1.0] * len(models), quiet=quiet)
     for i, (m, c) in enumerate(cases.items()):
         with overall.part(i, f"{m} -> {out / m}"):
-            r = run_case(c, threads=threads, progress=progress, quiet=quiet)
+            # The runs under `out` are this comparison's own: a new one replaces them.
+            r = run_case(c, threads=threads, progress=progress, quiet=quiet, force=True)
         runs[m], wall[m] = Path(r.out_dir), r.wall_seconds
     overall.close()
     table = {m: read_solid_metrics(d) for m, d in runs.items()}
