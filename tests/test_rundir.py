@@ -53,6 +53,11 @@ def test_a_second_run_into_a_busy_directory_is_refused_naming_it_and_the_owner(t
             assert f"{run}: in use by pid {first.pid}" in err, err
         info = demps("info", run).stdout
         assert f"running (pid {first.pid}" in info, info
+        # run.json follows the checkpoints at most once a second: on a loaded
+        # machine the first update can come after the checks above
+        while json.loads((run / "run.json").read_text()).get("steps", 0) == 0:
+            assert first.poll() is None and time.monotonic() < deadline + 60
+            time.sleep(0.05)
     finally:
         first.send_signal(signal.SIGKILL)
         first.wait()
