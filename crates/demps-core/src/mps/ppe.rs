@@ -254,6 +254,25 @@ mod tests {
     use crate::mps::surface::flag_by_number_density;
     use crate::scheme::Laplacian;
 
+    /// Water on a 2D lattice, no surface, walls or compressibility.
+    #[allow(clippy::too_many_arguments)]
+    fn water_input<'a>(pos: &'a [Vector<2>], kind: &'a [Kind], density: &'a [f64], surface: &'a [bool], nl: &'a NeighbourList<2>, l0: f64, re: f64, fixed: Option<&'a [f64]>) -> PpeInput<'a, 2> {
+        let r = LatticeReference::compute::<2>(l0, re);
+        PpeInput {
+            pos,
+            kind,
+            density,
+            free_surface: surface,
+            nl,
+            laplacian: LaplacianWeights { form: Laplacian::Standard, re, coeff: r.laplacian_coeff::<2>() },
+            pair_density: PairDensity::Arithmetic,
+            compressibility_diag: 0.0,
+            ghost: None,
+            wall: None,
+            fixed,
+        }
+    }
+
     #[test]
     fn given_pressures_are_dirichlet_values_of_the_solve() {
         // A 14 x 14 lattice whose outer three rings carry a linear field
@@ -274,20 +293,8 @@ mod tests {
         let kind = vec![Kind::Fluid; n];
         let mut nl = NeighbourList::default();
         nl.build(&pos, Vector([-0.1, -0.1]), Vector([0.3, 0.3]), re);
-        let r = LatticeReference::compute::<2>(l0, re);
-        let inp = PpeInput {
-            pos: &pos,
-            kind: &kind,
-            density: &vec![1000.0; n],
-            free_surface: &vec![false; n],
-            nl: &nl,
-            laplacian: LaplacianWeights { form: Laplacian::Standard, re, coeff: r.laplacian_coeff::<2>() },
-            pair_density: PairDensity::Arithmetic,
-            compressibility_diag: 0.0,
-            ghost: None,
-            wall: None,
-            fixed: Some(&fixed),
-        };
+        let (density, surface) = (vec![1000.0; n], vec![false; n]);
+        let inp = water_input(&pos, &kind, &density, &surface, &nl, l0, re, Some(&fixed));
         let mut sys = PressureSystem::default();
         sys.assemble(&inp, &vec![0.0; n], |_| 0.0);
         assert_eq!(sys.matrix.n, (0..n).filter(|&k| !ring(k)).count());
@@ -315,20 +322,8 @@ mod tests {
         let kind = vec![Kind::Fluid; n];
         let mut nl = NeighbourList::default();
         nl.build(&pos, Vector([-0.1, -0.1]), Vector([0.2, 0.2]), re);
-        let r = LatticeReference::compute::<2>(l0, re);
-        let inp = PpeInput {
-            pos: &pos,
-            kind: &kind,
-            density: &vec![1000.0; n],
-            free_surface: &vec![false; n],
-            nl: &nl,
-            laplacian: LaplacianWeights { form: Laplacian::Standard, re, coeff: r.laplacian_coeff::<2>() },
-            pair_density: PairDensity::Arithmetic,
-            compressibility_diag: 0.0,
-            ghost: None,
-            wall: None,
-            fixed: None,
-        };
+        let (density, surface) = (vec![1000.0; n], vec![false; n]);
+        let inp = water_input(&pos, &kind, &density, &surface, &nl, l0, re, None);
         let mut sys = PressureSystem::default();
         sys.assemble(&inp, &vec![0.0; n], |_| 1.0);
         let m = &sys.matrix;
