@@ -297,3 +297,49 @@ def summary(r: SolidResult) -> str:
     return (f"floating block ({_label(r.setup)}): first peak {r.peak * 1e3:.1f} mm at "
             f"{r.peak_time:.3f} s, mean after 0.6 s {r.mean_after * 1e3:.1f} mm, "
             f"period {r.period:.3f} s")
+
+
+#: The window after impact over which the mud drop's lump pressure is read [s].
+LUMP_WINDOW = 0.1
+
+
+@dataclass
+class LumpPressure:
+    """Steps from impact to impact + LUMP_WINDOW in which every solid
+    particle of the mud drop reads p = 0 (the issue's "stiff solids lose
+    their pressure"). Impact: the first step that ends with a solid
+    particle centre at or below the still-water level."""
+    framework: str
+    impact: float
+    steps: int
+    zero_steps: int
+
+    @property
+    def fraction(self) -> float:
+        return self.zero_steps / self.steps if self.steps else float("nan")
+
+
+def lump_pressure(case: Case, *, threads: int | None = None) -> LumpPressure:
+    """Count the steps of `case` (the mud drop in some framework) after
+    impact in which the solid phase reads p = 0 everywhere."""
+    sim = Simulation.from_case(case, threads=threads)
+    solid = np.asarray(sim.kind()) == 4   # Kind::Solid
+    level, up = case.water_level, case.dim - 1
+    while sim.positions()[solid, up].min() > level:
+        sim.step()
+    impact, steps, zero = sim.time, 0, 0
+    while sim.time < impact + LUMP_WINDOW - 1e-12:
+        sim.step()
+        steps += 1
+        zero += bool((sim.pressure()[solid] == 0.0).all())
+    return LumpPressure(case.framework, impact, steps, zero)
+
+
+def lump_pressure_table(results: list[LumpPressure]) -> str:
+    lines = [f"Mud drop, steps from impact to impact + {LUMP_WINDOW:g} s in which every solid "
+             "particle reads p = 0 (target: rigid and DEM-coupled no more often than two-fluid):",
+             "", "| framework | impact [s] | steps | all p = 0 | share |", "|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r.framework} | {r.impact:.4f} | {r.steps} | {r.zero_steps} | "
+                     f"{100 * r.fraction:.0f} % |")
+    return "\n".join(lines) + "\n"

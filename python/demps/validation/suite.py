@@ -193,9 +193,23 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
                                         + (f", gap {k['gap']}" if "gap" in k else "") + ")",
                                         case, measure))
 
+        for framework in ("rigid", "dem-mps", "two-fluid"):
+            case = load_case(shipped("mud_drop")).with_overrides(framework=framework)
+
+            def lump(case=case):
+                res = solids.lump_pressure(case, threads=threads)
+                print(f"demps: mud drop lump pressure ({res.framework}): every solid particle "
+                      f"p = 0 in {res.zero_steps} of {res.steps} steps after impact "
+                      f"({100 * res.fraction:.0f} %)", flush=True)
+                return res
+            jobs.append(Job(f"solids: mud drop lump pressure ({framework})", case, lump))
+
         def finish(results):
-            solids.plot(results, out)
-            dam_break.write_section(doc, "solids", solids.table(results))
+            blocks = [r for r in results if isinstance(r, solids.SolidResult)]
+            lumps = [r for r in results if isinstance(r, solids.LumpPressure)]
+            solids.plot(blocks, out)
+            dam_break.write_section(doc, "solids", solids.table(blocks))
+            dam_break.write_section(doc, "lump_pressure", solids.lump_pressure_table(lumps))
         sections.append(Section("solids", jobs, finish))
     return sections
 
