@@ -40,29 +40,39 @@ def test_the_experiment_record_gives_the_stated_heave():
     assert 0.357 <= e["period"] <= 0.378
 
 
-def test_a_light_body_resting_on_the_floor_is_warned_about():
-    on_floor, _ = S.floating_case(0.004, gap=0)
-    warnings = Simulation.from_case(on_floor).warnings()
-    assert len(warnings) == 1 and "will not rise" in warnings[0]
-    above, _ = S.floating_case(0.004, gap=1)
-    assert Simulation.from_case(above).warnings() == []
+def _dry_corner(surface: bool) -> S.Case:
+    """A light block on the floor in a corner the water does not reach."""
+    d = {"case": {"name": "dry_corner", "dim": 2, "framework": "rigid"}, "particles": {"l0": 0.004},
+         "time": {"end": 0.01, "dt": 1e-4},
+         "materials": {"water": {"density": 1000.0, "viscosity": 1e-6},
+                       "block": {"density": 800.0, "phase": "solid"}},
+         "geometry": {"tank": {"min": [0, 0], "max": [0.2, 0.2]},
+                      "block": [{"material": "water", "min": [0.16, 0], "max": [0.2, 0.04]},
+                                {"material": "block", "min": [0.02, 0], "max": [0.06, 0.02]}]}}
+    if surface:
+        d["geometry"]["tank"]["walls"] = "surface"
+    return S.Case.from_dict(d, source="dry_corner")
+
+
+def test_only_a_light_body_on_a_dry_contact_is_warned_about():
+    # Wu's block on the floor has water at the contact's edge: the film
+    # carries its pressure (docs/physics.md §16.3), no warning.
+    for gap in (0, 1):
+        wet, _ = S.floating_case(0.004, gap=gap)
+        assert Simulation.from_case(wet).warnings() == []
     heavy, _ = S.falling_case(0.005)
     assert Simulation.from_case(heavy).warnings() == []
+    warnings = Simulation.from_case(_dry_corner(False)).warnings()
+    assert len(warnings) == 1 and "will not rise" in warnings[0]
 
 
-@pytest.mark.parametrize("gap, warned", [(0, True), (1, False)])
-def test_the_warning_also_holds_with_surface_walls(monkeypatch, gap, warned):
-    # No wall particles then: the tank's floor plane is the wall below.
-    build = S.Case.from_dict
-
-    def with_surface_walls(d, source="<dict>"):
-        d["geometry"]["tank"]["walls"] = "surface"
-        return build(d, source=source)
-
-    monkeypatch.setattr(S.Case, "from_dict", staticmethod(with_surface_walls))
-    case, _ = S.floating_case(0.004, gap=gap)
-    assert case.tank.surface_walls
-    assert bool(Simulation.from_case(case).warnings()) is warned
+@pytest.mark.parametrize("surface", [False, True])
+def test_the_warning_holds_with_either_wall_model(surface):
+    # With surface walls there are no wall particles: the floor plane is
+    # the wall below.
+    case = _dry_corner(surface)
+    assert case.tank.surface_walls is surface
+    assert len(Simulation.from_case(case).warnings()) == 1
 
 
 def test_the_falling_block_follows_the_measurement_at_a_coarse_resolution():

@@ -81,7 +81,7 @@ class DamBreakResult:
 
 def case_for(base: Case | str | Path, scheme: str, resolution: int, end: float) -> Case:
     """The shipped dam-break case at a / l0 = `resolution` with `scheme`."""
-    import tomllib
+    from ..case import tomllib  # tomli before Python 3.11
 
     path = Path(base if not isinstance(base, Case) else base.source)
     d = tomllib.loads(path.read_text())

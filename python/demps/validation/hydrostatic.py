@@ -161,7 +161,7 @@ def plot(res: HydrostaticResult, out_dir: str | Path) -> list[Path]:
 
 def with_scheme(case: Case, scheme: str, **keys) -> Case:
     """`case` with its [scheme] replaced by the named preset and `keys`."""
-    import tomllib
+    from ..case import tomllib  # tomli before Python 3.11
     from pathlib import Path as _P
 
     d = tomllib.loads(_P(case.source).read_text())

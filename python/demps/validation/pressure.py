@@ -111,7 +111,7 @@ def case_for(path: str | Path, scheme: str, resolution: int, end: float | None =
     """The shipped case at H / l0 = `resolution` with `scheme`. The tank
     (1610 mm), column (600 x 300 mm) must be whole numbers of l0: H/l0 a
     multiple of 30."""
-    import tomllib
+    from ..case import tomllib  # tomli before Python 3.11
 
     path = Path(path)
     d = tomllib.loads(path.read_text())

@@ -24,14 +24,9 @@ import time as _time
 from dataclasses import dataclass
 from pathlib import Path
 
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
-
 import numpy as np
 
-from ..case import Case
+from ..case import Case, tomllib  # tomli before Python 3.11
 from ..geometry import KIND_FLUID
 from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
