@@ -9,6 +9,7 @@ contact, never pulling a body onto or off a wall.
 """
 
 import numpy as np
+import pytest
 
 from demps.case import Case
 from demps.simulation import Simulation
@@ -26,11 +27,20 @@ def _heights(case: Case, times: tuple[float, ...]) -> list[float]:
     return out
 
 
-def test_a_light_block_on_the_floor_rises():
+@pytest.mark.parametrize("walls", ["particles", "surface"])
+def test_a_light_block_on_the_floor_rises(monkeypatch, walls):
+    build = Case.from_dict
+
+    def with_walls(d, source="<dict>"):
+        d["geometry"]["tank"]["walls"] = walls
+        return build(d, source=source)
+
+    monkeypatch.setattr(solids.Case, "from_dict", staticmethod(with_walls))
     case, _ = solids.floating_case(l0=L0, gap=0, end=0.6)
     y0 = 0.012
     (y,) = _heights(case, (0.6,))
-    # measured 31 mm at 0.6 s (first peak 44.8 mm at 0.82 s); sealed: 12.0
+    # measured 39.5 mm (wall particles) and 41.7 mm (surface walls) at 0.6 s;
+    # sealed: 12.0 mm
     assert y > y0 + 3 * L0, f"the block rose to {y * 1e3:.2f} mm only"
 
 

@@ -16,9 +16,9 @@
 //! could fill). The film only acts where it pushes harder than the sealed
 //! solution: a contact particle with p_i < p_film(x_i) after a first solve
 //! gets p_film as a Dirichlet value, and so do the wall particles it
-//! touches (left to the PPE, a wall row sees the gap open as a deficit of
-//! number density, whose suction held the body down); the PPE is then
-//! solved again. Where the
+//! touches and the water particles of the film's edge that touch the wall
+//! (left to the PPE, they see the gap open as a deficit of number density,
+//! whose suction held the body down); the PPE is then solved again. Where the
 //! body presses on the wall (p_i ≥ p_film, a heavy body at rest), the
 //! sealed pressure carries the load, as a contact force does: the wall
 //! pushes, it never holds.
@@ -64,7 +64,8 @@ pub struct Film {
 impl Film {
     /// The film of the water within `re` of the contact particles, or None
     /// if no water reaches the contact (a dry contact stays sealed).
-    /// `seen` is scratch sized to the particles, all false, and left so.
+    /// `seen` is scratch sized to the particles, all false, and left so;
+    /// `water` is left holding the particles averaged over.
     pub fn at_edge<const D: usize>(p: &Particles<D>, nl: &NeighbourList<D>, contact: &[usize], re: f64, g: Vector<D>, seen: &mut [bool], water: &mut Vec<u32>) -> Option<Film> {
         water.clear();
         let re2 = re * re;
@@ -127,9 +128,9 @@ pub fn give_film<const D: usize>(s: &StepView<'_, D>, particles: &[u32], fixed: 
             any = true;
         }
     }
-    // The wall particles under the film: the film's water is theirs too (a
-    // wall row left to the PPE sees the gap open as a deficit of number
-    // density, and its suction would hold the body down).
+    // The wall particles under the film and the water at its edge: the
+    // film's water is theirs too (a row left to the PPE sees the gap open
+    // as a deficit of number density, and its suction holds the body down).
     if any {
         let r2 = (CONTACT_PARTICLE_WALL * l0).powi(2);
         for &i in &k.contact {
@@ -138,6 +139,16 @@ pub fn give_film<const D: usize>(s: &StepView<'_, D>, particles: &[u32], fixed: 
                 if p.kind[j] == Kind::Wall && fixed[j].is_nan() && (p.pos[j] - p.pos[i]).norm_squared() < r2 {
                     fixed[j] = film.pressure(g, &p.pos[j]);
                 }
+            }
+        }
+        // The water at the contact's edge, against the wall, is the film's
+        // edge: given its pressure too, it does not feel the gap opening
+        // beside it as a void (measured: the block's force near the floor
+        // rose from 1.04 to 1.07 W, and with surface walls it rose at all).
+        for &j in &k.water {
+            let j = j as usize;
+            if fixed[j].is_nan() && touches_wall(p, s.neighbours, s.walls, l0, j) {
+                fixed[j] = film.pressure(g, &p.pos[j]);
             }
         }
     }
