@@ -17,8 +17,8 @@ except ImportError:  # not installed: use the source tree
 
 from demps.geometry import (KIND_FLUID, KIND_SOLID, KIND_WALL,  # noqa: E402
                             block_positions, hexagon_positions)
-from demps.solid_metrics import (SOLID_METRICS_COLUMNS, clusters,  # noqa: E402
-                                 solid_metrics, touching_pairs)
+from demps.solid_metrics import (SOLID_METRICS_COLUMNS, WATER_COLUMNS, clusters,  # noqa: E402
+                                 solid_metrics, touching_pairs, water_disturbance)
 
 D = 0.01            # grain diameter, m
 SPACING = 1.07 * D  # the lump's centre spacing (slightly apart, as in a frame)
@@ -215,4 +215,96 @@ def test_no_solids_gives_nan_without_error():
         assert math.isnan(row[c])
     assert row["splash_height"] == pytest.approx(0.01)
     row = solid_metrics(0.0, np.empty((0, 2)), np.empty(0, np.uint8), D, 0.0)
-    assert all(math.isnan(row[c]) for c in SOLID_METRICS_COLUMNS[1:-1])
+    solid_cols = SOLID_METRICS_COLUMNS[1:SOLID_METRICS_COLUMNS.index("broken_bonds")]
+    assert all(math.isnan(row[c]) for c in solid_cols)
+    assert row["water_raised"] == 0 and math.isnan(row["splash_connected"])
+
+
+# -- the disturbance of the water --
+
+L0 = 0.01
+RHO = 1000.0
+G = 9.81
+M = RHO * L0**2     # a 2D water particle's mass per unit depth, kg/m
+
+
+def still_water(dim=2, n=10, rows=4):
+    """A lattice of water at spacing L0 filling [0, n L0] x ... x [0, rows L0]:
+    centres at half spacings, the still level at rows L0."""
+    top = [n * L0] * (dim - 1) + [rows * L0]
+    return block_positions([0.0] * dim, top, L0), rows * L0
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_still_water_is_undisturbed(dim):
+    w, level = still_water(dim, n=6 if dim == 3 else 10)
+    pos, kind, _ = scene(lump((0.05, 0.2)) if dim == 2 else None, water=w)  # solids play no part
+    row = solid_metrics(0.0, pos, kind, D, level, l0=L0, velocities=np.zeros_like(pos),
+                        mass=np.full(len(pos), RHO * L0**dim), gravity=G)
+    assert row["water_raised"] == 0
+    assert row["water_raised_volume"] == 0.0
+    assert row["raised_potential_energy"] == 0.0
+    assert row["water_kinetic_energy"] == 0.0
+    # the top row's centres are half a spacing under the level, all one body
+    assert row["splash_connected"] == pytest.approx(-L0 / 2)
+    assert row["splash_height"] == pytest.approx(-L0 / 2)
+
+
+def test_raised_water_counted_with_its_volume_energy_and_connected_splash():
+    w, level = still_water()
+    jet = np.array([[0.005, level + 0.005], [0.006, level + 0.016], [0.005, level + 0.029]])
+    drop = np.array([[0.05, level + 0.20]])     # far above: a lone droplet
+    sheet = np.array([[0.08, level + 0.10], [0.09, level + 0.10]])  # two, detached
+    water = np.concatenate([w, jet, drop, sheet])
+    u = np.zeros_like(water)
+    u[len(w)] = [1.0, 2.0]        # |u|^2 = 5
+    u[-1] = [0.0, -3.0]           # |u|^2 = 9
+    u[0] = [0.5, 0.0]             # a still-water particle moving: 0.25
+    pos, kind, ids = scene(lump((0.3, 0.2)), water=water)
+    vel = np.zeros_like(pos)
+    vel[: len(water)] = u         # scene puts the water first
+    mass = np.where(kind == KIND_FLUID, M, 2.65 * M)
+    row = solid_metrics(0.1, pos, kind, D, level, l0=L0, velocities=vel, mass=mass,
+                        gravity=G)
+    assert row["water_raised"] == 6
+    assert row["water_raised_volume"] == pytest.approx(6 * L0**2)
+    heights = 0.005 + 0.016 + 0.029 + 0.20 + 0.10 + 0.10
+    assert row["raised_potential_energy"] == pytest.approx(M * G * heights)
+    assert row["water_kinetic_energy"] == pytest.approx(0.5 * M * (5 + 9 + 0.25))
+    # the jet hangs on the body (gaps of 1.1 and 1.3 l0 < 1.5 l0); droplet and sheet not
+    assert row["splash_connected"] == pytest.approx(0.029)
+    assert row["splash_height"] == pytest.approx(0.20)
+
+
+def test_connected_means_closer_than_one_and_a_half_spacings():
+    w, level = still_water()
+    top = w[:, -1].max()
+    near = np.array([[0.005, top + 1.45 * L0]])
+    far = np.array([[0.005, top + 1.55 * L0]])
+    assert water_disturbance(np.concatenate([w, near]), level, L0)["splash_connected"] == \
+        pytest.approx(top + 1.45 * L0 - level)
+    assert water_disturbance(np.concatenate([w, far]), level, L0)["splash_connected"] == \
+        pytest.approx(top - level)
+
+
+def test_one_mass_for_all_and_3d_volume():
+    w, level = still_water(3, n=4, rows=2)
+    lifted = w.copy()
+    lifted[:, -1] += 0.05            # the whole body lifted 5 cm: every particle raised
+    m3 = RHO * L0**3
+    u = np.tile([0.0, 0.0, 2.0], (len(w), 1))
+    row = water_disturbance(lifted, level, L0, velocities=u, mass=m3, gravity=G)
+    n = len(w)
+    assert row["water_raised"] == n == 32
+    assert row["water_raised_volume"] == pytest.approx(n * L0**3)
+    assert row["raised_potential_energy"] == pytest.approx(m3 * G * np.sum(lifted[:, -1] - level))
+    assert row["water_kinetic_energy"] == pytest.approx(0.5 * m3 * 4.0 * n)
+    assert row["splash_connected"] == pytest.approx(lifted[:, -1].max() - level)
+
+
+def test_energies_need_the_masses():
+    w, level = still_water()
+    row = water_disturbance(w, level, L0)
+    assert math.isnan(row["raised_potential_energy"])
+    assert math.isnan(row["water_kinetic_energy"])
+    assert row["water_raised"] == 0 and tuple(row) == WATER_COLUMNS

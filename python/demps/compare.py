@@ -160,21 +160,34 @@ def compare(case: Case, models: Sequence[str], out: str | Path, *, threads: int 
             "wall_seconds": wall}
 
 
+#: how the table prints each column: (header, format of one value)
+_TABLE = {
+    "clusters_bonded": ("clusters_bon", lambda v: f"{int(v):>12d}"),
+    "clusters_touching": ("clusters_tou", lambda v: f"{int(v):>12d}"),
+    "width": ("width", lambda v: f"{v * 100:>10.2f}cm"),
+    "thickness": ("thickness", lambda v: f"{v * 100:>10.2f}cm"),
+    "depth_below_surface": ("depth_below_", lambda v: f"{v * 100:>10.2f}cm"),
+    "splash_height": ("splash_heigh", lambda v: f"{v * 100:>10.2f}cm"),
+    "broken_bonds": ("broken_bonds", lambda v: f"{int(v):>12d}"),
+    # the disturbance of the water (demps.solid_metrics): the frames' own
+    # units, J per unit depth in 2D, the volume in l0^dim units is the count
+    "water_raised": ("water_raised", lambda v: f"{int(v):>12d}"),
+    "raised_potential_energy": ("raised_PE[J]", lambda v: f"{v:>12.4g}"),
+    "water_kinetic_energy": ("water_KE[J]", lambda v: f"{v:>12.4g}"),
+    "splash_connected": ("splash_conne", lambda v: f"{v * 100:>10.2f}cm"),
+}
+
+
 def format_table(result: dict) -> str:
-    """The solid metrics of every run at the figure's times, as text."""
-    cols = ("clusters_bonded", "clusters_touching", "width", "thickness",
-            "depth_below_surface", "splash_height", "broken_bonds")
-    head = f"{'framework':<10} {'after':>6} " + " ".join(f"{c[:12]:>12}" for c in cols)
+    """The solid metrics of every run at the figure's times, as text (the
+    water's energies in J, per metre of depth in 2D)."""
+    head = f"{'framework':<10} {'after':>6} " + " ".join(f"{h:>12}" for h, _ in _TABLE.values())
     lines = [f"impact at t = {result['impact']:.4f} s (lowest solid at the still-water level)",
              head]
     for m, rows in result["metrics"].items():
         for a, r in zip(result["after"], rows):
-            cells = []
-            for c in cols:
-                v = r[c]
-                cells.append(f"{'-':>12}" if math.isnan(v) else
-                             f"{int(v):>12d}" if c.startswith(("clusters", "broken")) else
-                             f"{v * 100:>10.2f}cm")
+            cells = [f"{'-':>12}" if math.isnan(r.get(c, math.nan)) else fmt(r[c])
+                     for c, (_, fmt) in _TABLE.items()]
             lines.append(f"{m:<10} {a:>6.2f} " + " ".join(cells))
         lines.append(f"{m:<10} wall time {result['wall_seconds'][m]:.1f} s")
     return "\n".join(lines)

@@ -261,7 +261,9 @@ class Simulation(CoreRun):
         d = float(self.particles.diameter[solid].mean()) if solid.any() else self.case.l0
         return solid_metrics(self.time, self.positions(), self.kind(), d,
                              self.case.water_level, bonds=bonds,
-                             broken_bonds=self.broken_total)
+                             broken_bonds=self.broken_total, l0=self.case.l0,
+                             velocities=self.velocities(), mass=self._mass,
+                             gravity=abs(self.case.gravity[-1]))
 
     # -- state --
     @property

@@ -24,6 +24,25 @@ Conventions:
   has entered the water); splash_height: highest water particle - level.
 * A snapshot without solids gives NaN for every solid metric rather than an
   error (a series then keeps its rows).
+
+How much the solid disturbs the water (the paper: dem-mps most, rigid
+least), measures that no single droplet decides (docs/physics.md §16.5,
+"Disturbance of the water"); y is the last coordinate, y_s the still-water
+level, m_i = rho_i l0^dim the water particles' masses, g = |g_y|:
+
+* water_raised: count of water particles with y_i > y_s (centre above the
+  still level; still water has none, its top row is at y_s - l0/2), and
+  water_raised_volume = water_raised * l0^dim (m^2 per unit depth in 2D).
+* raised_potential_energy = sum over those of m_i g (y_i - y_s): the work
+  done lifting water above the still level (J; J/m in 2D).
+* water_kinetic_energy = sum over all water of 1/2 m_i |u_i|^2.
+* splash_connected: highest particle of the main water body - y_s, the main
+  body being the largest cluster of water particles joined when their
+  centres are closer than CONNECT_FACTOR * l0 = 1.5 l0 (the still water's
+  lattice is one cluster, joined at l0); a droplet or a detached sheet does
+  not count, a jet still joined does.
+
+The energies are NaN when the masses (or velocities, or g) are not given.
 """
 
 from __future__ import annotations
@@ -34,14 +53,22 @@ import numpy as np
 
 from .geometry import KIND_FLUID, KIND_SOLID
 
-__all__ = ["SOLID_METRICS_COLUMNS", "TOUCH_FACTOR", "clusters", "touching_pairs",
-           "solid_metrics"]
+__all__ = ["SOLID_METRICS_COLUMNS", "WATER_COLUMNS", "TOUCH_FACTOR", "CONNECT_FACTOR",
+           "clusters", "touching_pairs", "water_disturbance", "solid_metrics"]
 
+#: how much the water is disturbed (module docstring); after the solid's
+#: columns, so that readers of the older files find theirs where they were
+WATER_COLUMNS = ("water_raised", "water_raised_volume", "raised_potential_energy",
+                 "water_kinetic_energy", "splash_connected")
 SOLID_METRICS_COLUMNS = ("time", "clusters_bonded", "clusters_touching", "width", "thickness",
-                         "depth_below_surface", "splash_height", "broken_bonds")
+                         "depth_below_surface", "splash_height", "broken_bonds") + WATER_COLUMNS
 #: solids closer than TOUCH_FACTOR * d count as touching (a little slack over
 #: contact, so a lump compressed or stretched by a few percent stays whole)
 TOUCH_FACTOR = 1.1
+#: water particles closer than CONNECT_FACTOR * l0 belong to one body: half
+#: a spacing of slack over the lattice's l0 (a body squeezed or stretched
+#: by a few tens of percent stays one), below the 2 l0 of a missing row
+CONNECT_FACTOR = 1.5
 
 
 def clusters(n: int, pairs: np.ndarray) -> np.ndarray:
@@ -147,13 +174,45 @@ def _thickness(solids: np.ndarray, d: float) -> float:
     return float(np.median(top - bottom) + d)
 
 
+def water_disturbance(positions: np.ndarray, water_level: float, l0: float,
+                      velocities: np.ndarray | None = None, mass=None,
+                      gravity: float | None = None) -> dict:
+    """The WATER_COLUMNS of the water particles `positions` (n, dim) (see
+    the module docstring); mass: (n,) or one value for all, kg (kg/m in 2D);
+    gravity: g = |g_y|, m/s^2."""
+    w = np.asarray(positions, dtype=np.float64)
+    w = w.reshape(len(w), -1) if len(w) else w.reshape(0, 1)
+    y = w[:, -1] - water_level
+    up = y > 0.0
+    row = {"water_raised": int(up.sum()),
+           "water_raised_volume": float(up.sum()) * l0 ** w.shape[1],
+           "raised_potential_energy": float("nan"), "water_kinetic_energy": float("nan"),
+           "splash_connected": float("nan")}
+    if mass is not None:
+        m = np.broadcast_to(np.asarray(mass, dtype=np.float64), y.shape)
+        if gravity is not None:
+            row["raised_potential_energy"] = float(np.sum(m[up] * gravity * y[up]))
+        if velocities is not None:
+            u = np.asarray(velocities, dtype=np.float64).reshape(w.shape)
+            row["water_kinetic_energy"] = float(0.5 * np.sum(m * np.sum(u * u, axis=1)))
+    if len(w):
+        labels = clusters(len(w), touching_pairs(w, CONNECT_FACTOR * l0))
+        main = np.argmax(np.bincount(labels))  # ties: the first-appearing body
+        row["splash_connected"] = float(y[labels == main].max())
+    return row
+
+
 def solid_metrics(time: float, positions: np.ndarray, kind: np.ndarray, diameter: float,
                   water_level: float, bonds: np.ndarray | None = None,
-                  broken_bonds: int = 0, ids: np.ndarray | None = None) -> dict:
+                  broken_bonds: int = 0, ids: np.ndarray | None = None, *,
+                  l0: float | None = None, velocities: np.ndarray | None = None,
+                  mass=None, gravity: float | None = None) -> dict:
     """One row of SOLID_METRICS_COLUMNS for a snapshot (see module docstring).
 
     bonds: (m, 2) particle ids of the intact cohesive bonds (ids: (N,) id of
     each particle, default its index), None for a framework without bonds.
+    l0: the particle spacing (default: diameter); velocities (N, dim),
+    mass ((N,) or one value) and gravity (|g_y|) for the water's energies.
     """
     pos = np.asarray(positions, dtype=np.float64)
     kind = np.asarray(kind).reshape(-1)
@@ -161,11 +220,16 @@ def solid_metrics(time: float, positions: np.ndarray, kind: np.ndarray, diameter
         raise ValueError(f"positions {pos.shape} do not match kind ({len(kind)},)")
     d = float(diameter)
     solid = kind == KIND_SOLID
-    water = pos[kind == KIND_FLUID, -1]
+    fluid = kind == KIND_FLUID
+    water = pos[fluid, -1]
     row = {c: float("nan") for c in SOLID_METRICS_COLUMNS}
     row["time"] = float(time)
     row["broken_bonds"] = int(broken_bonds)
     row["splash_height"] = float(water.max() - water_level) if len(water) else float("nan")
+    m = mass if mass is None or np.ndim(mass) == 0 else np.asarray(mass).reshape(-1)[fluid]
+    u = None if velocities is None else np.asarray(velocities).reshape(pos.shape)[fluid]
+    row.update(water_disturbance(pos[fluid], water_level, d if l0 is None else float(l0),
+                                 velocities=u, mass=m, gravity=gravity))
     s = pos[solid]
     if not len(s):
         return row
