@@ -101,6 +101,12 @@ pub trait SolidModel<const D: usize>: AsAny + Send + Sync {
         Ok(false)
     }
 
+    /// Whether the model may give pressures (`given_pressures`): the step
+    /// skips the hook and its buffer when not.
+    fn gives_pressures(&self) -> bool {
+        false
+    }
+
     /// Hook 4: the pressure is solved, the correction not yet applied.
     fn after_pressure(&mut self, _s: &mut StepView<'_, D>) -> Result<()> {
         Ok(())

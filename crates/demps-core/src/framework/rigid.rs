@@ -329,6 +329,10 @@ impl<const D: usize> SolidModel<D> for RigidBodies<D> {
         Ok(())
     }
 
+    fn gives_pressures(&self) -> bool {
+        self.film
+    }
+
     /// The film under a body resting on a wall (docs/physics.md §16.3).
     fn given_pressures(&mut self, s: &StepView<'_, D>, fixed: &mut [f64]) -> Result<bool> {
         let mut any = false;

@@ -447,6 +447,19 @@ impl<const D: usize> Simulation<D> {
     /// A failed solve or hook undoes the step.
     fn solve_pressure(&mut self, k: &Constants, dt: f64, sw: &mut Stopwatch) -> Result<Solved> {
         let mut solved = self.solve_pressure_with(k, dt, None, sw)?;
+        if self.solids.gives_pressures() {
+            solved = self.solve_with_given_pressures(k, dt, solved, sw)?;
+        }
+        if self.params.scheme.clamp_negative_pressure {
+            self.particles.pressure.par_iter_mut().for_each(|x| *x = x.max(0.0));
+        }
+        sw.lap(Phase::Operators);
+        Ok(solved)
+    }
+
+    /// The solid model's given pressures after a first solve (`solved`),
+    /// and the solve again with them if it gave any.
+    fn solve_with_given_pressures(&mut self, k: &Constants, dt: f64, mut solved: Solved, sw: &mut Stopwatch) -> Result<Solved> {
         let mut given = std::mem::take(&mut self.ws.given_p);
         given.clear();
         given.resize(self.particles.len(), f64::NAN);
@@ -467,10 +480,6 @@ impl<const D: usize> Simulation<D> {
             solved = again?;
             solved.stats.iterations += first;
         }
-        if self.params.scheme.clamp_negative_pressure {
-            self.particles.pressure.par_iter_mut().for_each(|x| *x = x.max(0.0));
-        }
-        sw.lap(Phase::Operators);
         Ok(solved)
     }
 
