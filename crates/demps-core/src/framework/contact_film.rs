@@ -92,6 +92,7 @@ impl Film {
         Some(Film { offset: offset / n, density: density / n })
     }
 
+    /// p_film at x (gravity g).
     pub fn pressure<const D: usize>(&self, g: Vector<D>, x: &Vector<D>) -> f64 {
         self.offset + self.density * g.dot(x)
     }
