@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case, load_case
+from ..case import Case, load_case, tomllib  # tomli before Python 3.11
 from ..geometry import KIND_FLUID, KIND_WALL
 from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
@@ -81,8 +81,6 @@ class DamBreakResult:
 
 def case_for(base: Case | str | Path, scheme: str, resolution: int, end: float) -> Case:
     """The shipped dam-break case at a / l0 = `resolution` with `scheme`."""
-    from ..case import tomllib  # tomli before Python 3.11
-
     path = Path(base if not isinstance(base, Case) else base.source)
     d = tomllib.loads(path.read_text())
     a = d["geometry"]["block"][0]["max"][0] - d["geometry"]["block"][0]["min"][0]

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case
+from ..case import Case, tomllib  # tomli before Python 3.11
 from ..geometry import KIND_FLUID
 from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
@@ -161,7 +161,6 @@ def plot(res: HydrostaticResult, out_dir: str | Path) -> list[Path]:
 
 def with_scheme(case: Case, scheme: str, **keys) -> Case:
     """`case` with its [scheme] replaced by the named preset and `keys`."""
-    from ..case import tomllib  # tomli before Python 3.11
     from pathlib import Path as _P
 
     d = tomllib.loads(_P(case.source).read_text())

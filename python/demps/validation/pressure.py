@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case, CaseError
+from ..case import Case, CaseError, tomllib  # tomli before Python 3.11
 from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
 from .dam_break import _read_reference, reference_dir
@@ -111,7 +111,6 @@ def case_for(path: str | Path, scheme: str, resolution: int, end: float | None =
     """The shipped case at H / l0 = `resolution` with `scheme`. The tank
     (1610 mm), column (600 x 300 mm) must be whole numbers of l0: H/l0 a
     multiple of 30."""
-    from ..case import tomllib  # tomli before Python 3.11
 
     path = Path(path)
     d = tomllib.loads(path.read_text())
