@@ -144,28 +144,7 @@ def test_a_slow_set_up_says_how_long_it_took(monkeypatch):
 
 # --- demps plot on a tiny run ------------------------------------------------------------
 
-TINY = """\
-[case]
-name = "tiny"
-dim = 2
-[particles]
-l0 = 0.01
-[time]
-end = 0.02
-dt = 1e-3
-[output]
-interval = 0.005
-[materials.water]
-density = 1000.0
-viscosity = 1e-6
-[geometry.tank]
-min = [0.0, 0.0]
-max = [0.06, 0.06]
-[[geometry.block]]
-material = "water"
-min = [0.0, 0.0]
-max = [0.04, 0.04]
-"""
+from tiny_case import TINY_TOML as TINY  # noqa: E402
 
 
 @pytest.fixture(scope="module")
