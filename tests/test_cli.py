@@ -566,3 +566,17 @@ def test_info_on_a_bad_run_json_exits_2(tmp_path, content, problem):
 def test_info_on_a_missing_directory_exits_2(tmp_path, capsys):
     assert cli.main(["info", str(tmp_path / "nope")]) == 2
     assert capsys.readouterr().err == f"demps: error: {tmp_path / 'nope'}: no such run directory\n"
+
+
+def test_a_reader_that_leaves_the_pipe_early_gets_no_error(tmp_path):
+    # `demps cases | head -1`: a reader that left before demps wrote is not
+    # an error of demps (it printed "[Errno 32] Broken pipe"). The reading
+    # end is closed before the start, so every write meets EPIPE.
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        p = subprocess.run([sys.executable, "-m", "demps", "cases"], stdout=w,
+                           stderr=subprocess.PIPE, cwd=tmp_path, text=True, timeout=60)
+    finally:
+        os.close(w)
+    assert p.returncode == 0 and p.stderr == "", p.stderr

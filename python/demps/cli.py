@@ -399,6 +399,11 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(str(e), EXIT_INPUT, debug)
     except CoreNotBuiltError as e:
         return _fail(str(e), EXIT_FAILURE, debug)
+    except BrokenPipeError:
+        # the reader of stdout left (`demps cases | head`): nothing to report;
+        # stdout goes to /dev/null so that the exit's flush does not fail again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except OSError as e:  # missing case file or run, unwritable output directory
         msg = f"{e.strerror}: {e.filename}" if e.filename and e.strerror else str(e)
         return _fail(msg, EXIT_INPUT, debug)
