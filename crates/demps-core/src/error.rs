@@ -18,6 +18,8 @@ pub enum Error {
     /// The pressure Poisson solve did not reach its tolerance, even with the
     /// fallback solve (Jacobi, zero start, 10x the iterations).
     PpeNotConverged { iterations: usize, residual: f64, tolerance: f64, time: f64, step: u64 },
+    /// An implicit DEM stage solve did not reach its tolerance.
+    DemNotConverged { iterations: usize, residual: f64, time: f64, step: u64 },
     /// Two DEM bodies overlap by more than `limit` of their mean diameter.
     DemOverlap { ids: (u32, u32), overlap: f64, limit: f64, position: Vec<f64>, time: f64, step: u64 },
 }
@@ -52,6 +54,10 @@ impl fmt::Display for Error {
                 f,
                 "the pressure solve did not converge: relative residual {residual:.3e} after {iterations} iterations (tolerance {tolerance:.1e}), also with the Jacobi fallback; raise scheme.ppe_max_iterations or reduce time.dt"
             ),
+            Error::DemNotConverged { iterations, residual, .. } => write!(
+                f,
+                "the implicit DEM solve did not converge: relative residual {residual:.3e} after {iterations} iterations; reduce time.dt or raise dem.substeps"
+            ),
             Error::DemOverlap { ids, overlap, limit, position, .. } => write!(
                 f,
                 "DEM grains {} and {} at {} overlap by {:.3} of their diameter (limit dem.max_overlap = {limit}); the contacts are too soft for the impact: raise normal_stiffness or reduce time.dt or raise dem.substeps",
@@ -66,7 +72,7 @@ impl fmt::Display for Error {
 
 impl Error {
     /// A short code of the failure: "input", "nan", "outside_domain",
-    /// "courant", "ppe_not_converged", "dem_overlap".
+    /// "courant", "ppe_not_converged", "dem_not_converged", "dem_overlap".
     pub fn what(&self) -> &'static str {
         match self {
             Error::Input { .. } => "input",
@@ -74,6 +80,7 @@ impl Error {
             Error::LeftDomain { .. } => "outside_domain",
             Error::Courant { .. } => "courant",
             Error::PpeNotConverged { .. } => "ppe_not_converged",
+            Error::DemNotConverged { .. } => "dem_not_converged",
             Error::DemOverlap { .. } => "dem_overlap",
         }
     }
@@ -86,6 +93,7 @@ impl Error {
             | Error::LeftDomain { step, time, .. }
             | Error::Courant { step, time, .. }
             | Error::PpeNotConverged { step, time, .. }
+            | Error::DemNotConverged { step, time, .. }
             | Error::DemOverlap { step, time, .. } => Some((step, time)),
         }
     }

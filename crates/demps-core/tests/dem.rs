@@ -4,7 +4,7 @@
 //! shipped with the Python package (`python/demps/validation/data/dem_*.csv`);
 //! `reference_tables_match_the_closed_forms` checks the two agree.
 
-use demps_core::dem::{ContactMaterial, Dem, DemParams, Grains, Plane, WallDisks};
+use demps_core::dem::{ContactMaterial, Dem, DemParams, Grains, Integrator, Plane, WallDisks};
 use demps_core::Vector;
 use std::f64::consts::PI;
 
@@ -13,7 +13,7 @@ fn material(kn: f64, eta_n: f64, friction: f64, cohesion: bool) -> ContactMateri
 }
 
 fn params<const D: usize>(substeps: usize, gravity: Vector<D>) -> DemParams<D> {
-    DemParams { substeps, skin: 0.002, gravity, domain_min: Vector([-10.0; D]), domain_max: Vector([10.0; D]), max_overlap: 0.5 }
+    DemParams { substeps, integrator: Default::default(), skin: 0.002, gravity, domain_min: Vector([-10.0; D]), domain_max: Vector([10.0; D]), max_overlap: 0.5 }
 }
 
 /// Grains of radius `r` and density `rho` at `pos` with velocities `vel`.
@@ -50,11 +50,18 @@ struct Collision {
 /// Duration: from first touch to the zero of the overlap (or of the normal
 /// force, `no_tension`), each interpolated linearly between sub-steps.
 fn collide<const D: usize>(zeta: f64, no_tension: bool, phase: f64, per_tc: f64) -> Collision {
+    collide_by::<D>(Integrator::Explicit, zeta, no_tension, phase, per_tc, false)
+}
+
+/// As [`collide`]; with `own_duration` the step is t_c/`per_tc` of the law's
+/// own contact duration (for `no_tension`, the force-free separation's),
+/// else of the classic t_c = π/(ω_n √(1 − ζ²)).
+fn collide_by<const D: usize>(integrator: Integrator, zeta: f64, no_tension: bool, phase: f64, per_tc: f64, own_duration: bool) -> Collision {
     let (m, r, k): (f64, f64, f64) = (0.265, 0.005, 1e6);
     let m_eff = 0.5 * m;
     let wn = (k / m_eff).sqrt();
     let eta = 2.0 * zeta * (m_eff * k).sqrt();
-    let tc = PI / (wn * (1.0 - zeta * zeta).sqrt());
+    let tc = if own_duration && no_tension { force_free_separation(zeta).1 / wn } else { PI / (wn * (1.0 - zeta * zeta).sqrt()) };
     let dt = tc / per_tc;
     let mut mat = material(k, eta, 0.0, false);
     mat.no_tension = no_tension;
@@ -63,7 +70,9 @@ fn collide<const D: usize>(zeta: f64, no_tension: bool, phase: f64, per_tc: f64)
     // Touch `phase` of a sub-step after the 10th.
     let gap = (10.0 + phase) * v0 * dt;
     let g = grains(&[x * 0.0, x * (2.0 * r + gap)], &[x * (0.5 * v0), x * (-0.5 * v0)], r, m);
-    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![mat], params(1, Vector::zero())).unwrap();
+    let mut p = params(1, Vector::zero());
+    p.integrator = integrator;
+    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![mat], p).unwrap();
     let (mut t_in, mut t_out) = (None, None);
     let mut prev: Option<(f64, f64)> = None; // (time, signal)
     for _ in 0..(8.0 * per_tc) as usize {
@@ -184,6 +193,11 @@ fn incline_analytic(shape: Shape, mu: f64, theta: f64) -> (f64, f64) {
 /// instead): acceleration along the slope and R × angular acceleration,
 /// fitted by least squares to v(t) and ω(t) R over the last 80 % of 0.3 s.
 fn incline<const D: usize>(shape: Shape, mu: f64, theta: f64) -> (f64, f64) {
+    incline_by::<D>(Integrator::Explicit, 10, 1e-4, shape, mu, theta)
+}
+
+/// [`incline`] with `substeps` steps of the given integrator per `dt`.
+fn incline_by<const D: usize>(integrator: Integrator, substeps: usize, dt: f64, shape: Shape, mu: f64, theta: f64) -> (f64, f64) {
     let (m, r, k): (f64, f64, f64) = (0.1, 0.005, 1e5);
     let zeta = 0.5;
     let eta = 2.0 * zeta * (m * k).sqrt();
@@ -201,11 +215,11 @@ fn incline<const D: usize>(shape: Shape, mu: f64, theta: f64) -> (f64, f64) {
         g.inertia[0] = f64::INFINITY;
     }
     let plane = Plane { point: Vector::zero(), normal: up, material: 0 };
-    let mut p = params(10, gravity);
+    let mut p = params(substeps, gravity);
+    p.integrator = integrator;
     p.domain_min = Vector([-100.0; D]);
     p.domain_max = Vector([100.0; D]);
     let mut dem = Dem::new(g, WallDisks::default(), vec![plane], vec![mat], p).unwrap();
-    let dt = 1e-4;
     let spin_axis = if D == 2 { 2 } else { 1 };
     // Rolling towards +x without slip: ω_z = −v/R in 2D (up = y), ω_y = +v/R
     // in 3D (up = z).
@@ -315,27 +329,38 @@ fn mud_grains(pos: &[Vector<2>]) -> Grains<2> {
 
 #[test]
 fn a_bonded_pair_pulled_apart_breaks_at_ten_percent_and_not_before() {
+    bonded_pair_breaks(Integrator::Explicit, 100);
+    // One implicit step per 1e-3 s (the explicit sub-step is 1e-5 s).
+    bonded_pair_breaks(Integrator::Implicit, 1);
+}
+
+/// The pair driven apart at 0.01 m/s: no break before 10 % separation, then
+/// a break within one (sub-)step of it, carrying k_n 0.1 d + η_n v.
+fn bonded_pair_breaks(integrator: Integrator, substeps: usize) {
     let d = 0.01;
     let v = 0.01; // relative speed [m/s]
     let mut g = grains(&[Vector([0.0, 0.0]), Vector([d, 0.0])], &[Vector([-0.5 * v, 0.0]), Vector([0.5 * v, 0.0])], 0.5 * d, 1.0);
     // Infinite mass: the pair is driven at constant speed whatever it carries.
     g.mass = vec![f64::INFINITY; 2];
     let mud = ContactMaterial::mud();
-    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![mud.clone()], params(100, Vector::zero())).unwrap();
+    let mut p = params(substeps, Vector::zero());
+    p.integrator = integrator;
+    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![mud.clone()], p).unwrap();
     assert_eq!(dem.bond_touching(1e-6), 1);
-    let dt: f64 = 1e-3; // δt = 1e-5 s
+    let dt: f64 = 1e-3;
+    let sub = dt / substeps as f64;
     let t_break = 0.1 * d / v;
-    while dem.time < t_break - 1e-5 - 1e-12 {
-        let s = dem.step(dt.min(t_break - 1e-5 - dem.time)).unwrap();
+    while dem.time < t_break - sub - 1e-12 {
+        let s = dem.step(dt.min(t_break - sub - dem.time)).unwrap();
         assert_eq!(s.broken, 0, "broke early at t = {}", dem.time);
         assert_eq!(s.bonds, 1);
     }
     while dem.broken.is_empty() && dem.time < 2.0 * t_break {
-        dem.step(1e-4).unwrap();
+        dem.step(sub).unwrap();
     }
     let b = dem.broken[0];
     assert_eq!(b.ids, (0, 1));
-    assert!((b.time - t_break).abs() <= 1.01e-5, "broke at {} s, expected {t_break} s", b.time);
+    assert!((b.time - t_break).abs() <= 1.01 * sub, "broke at {} s, expected {t_break} s", b.time);
     // Spring k_n × 0.1 d plus the dashpot η_n v.
     let expect = mud.normal_stiffness * 0.1 * d + mud.normal_damping * v;
     assert!((b.tension - expect).abs() < 0.01 * expect, "tension {} N vs {expect} N", b.tension);
@@ -344,7 +369,8 @@ fn a_bonded_pair_pulled_apart_breaks_at_ten_percent_and_not_before() {
 
 /// A closed system of cohesive and frictional grains, overlapping and
 /// spinning: Σ m v and Σ (x × m v + I ω) are conserved to round-off.
-fn momentum_is_conserved<const D: usize>() {
+/// Returns the largest |ΔL_k| / L after 0.02 s in `steps` steps.
+fn momentum_is_conserved<const D: usize>(integrator: Integrator, steps: usize) -> f64 {
     let n_side = 4usize;
     let d = 0.01;
     let mut pos = vec![];
@@ -378,29 +404,42 @@ fn momentum_is_conserved<const D: usize>() {
     }
     let sticky = material(1e4, 5.0, 0.4, true);
     let loose = material(1e4, 5.0, 0.4, false);
-    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![sticky, loose], params(50, Vector::zero())).unwrap();
+    let mut p = params(if integrator == Integrator::Explicit { 50 } else { 1 }, Vector::zero());
+    p.integrator = integrator;
+    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![sticky, loose], p).unwrap();
     dem.bond_touching(0.05);
     let (p0, l0) = dem.momentum();
     let g = &dem.grains;
     let p_scale: f64 = (0..n).map(|i| g.mass[i] * g.vel[i].norm()).sum();
     let l_scale: f64 = (0..n).map(|i| g.mass[i] * g.vel[i].norm() * g.pos[i].norm() + g.inertia[i] * g.spin[i].iter().map(|w| w.abs()).sum::<f64>()).sum();
     let mut touched = 0;
-    for _ in 0..40 {
-        let s = dem.step(5e-4).unwrap();
+    for _ in 0..steps {
+        let s = dem.step(0.02 / steps as f64).unwrap();
         touched = touched.max(s.contacts);
     }
     assert!(touched > n, "the test needs contacts ({touched})");
     let (p1, l1) = dem.momentum();
     assert!((p1 - p0).norm() < 1e-13 * p_scale, "Δp = {:?}", (p1 - p0).0);
-    for k in 0..3 {
-        assert!((l1[k] - l0[k]).abs() < 1e-13 * l_scale, "ΔL[{k}] = {}", l1[k] - l0[k]);
-    }
+    (0..3).map(|k| (l1[k] - l0[k]).abs() / l_scale).fold(0.0, f64::max)
 }
 
 #[test]
 fn linear_and_angular_momentum_are_conserved_to_round_off() {
-    momentum_is_conserved::<2>();
-    momentum_is_conserved::<3>();
+    // Explicit: both to round-off (the pair's torques balance its force
+    // couple at the positions where it acts).
+    for dl in [momentum_is_conserved::<2>(Integrator::Explicit, 40), momentum_is_conserved::<3>(Integrator::Explicit, 40)] {
+        assert!(dl < 1e-13, "explicit ΔL/L = {dl:e}");
+    }
+    // Implicit: Σ m v to round-off (each contact force acts on its pair
+    // with opposite signs); Σ (x × m v + I ω) only to first order in h:
+    // the step's displacement h((1 − γ) v₁ + γ v₂) is not parallel to v₂,
+    // and the contact normals are frozen over the step while the pairs
+    // turn. Measured ΔL/L after 0.02 s of this spinning, colliding set:
+    // 5.8e-4 (2D) and 1.3e-4 (3D) with 40 steps, 3.1e-4 (2D) with 80.
+    for (coarse, fine) in [(momentum_is_conserved::<2>(Integrator::Implicit, 40), momentum_is_conserved::<2>(Integrator::Implicit, 80)), (momentum_is_conserved::<3>(Integrator::Implicit, 40), momentum_is_conserved::<3>(Integrator::Implicit, 80))] {
+        eprintln!("implicit ΔL/L: {coarse:e} (40 steps), {fine:e} (80 steps)");
+        assert!(coarse < 1e-3 && fine < 0.6 * coarse, "implicit ΔL/L = {coarse:e} with 40 steps, {fine:e} with 80");
+    }
 }
 
 /// The four walls of the square [0, side]², as planes facing inwards.
@@ -556,5 +595,113 @@ fn collision_error_table() {
             let c2 = collide::<2>(zeta, false, phase, 100.0);
             eprintln!("zeta {zeta} phase {phase}: no-tension e {:+.3}% tc {:+.3}% | pulling e {:+.3}% tc {:+.3}%", 100.0 * (c.restitution / e - 1.0), 100.0 * (c.duration_wn / tc - 1.0), 100.0 * (c2.restitution / analytic_restitution(zeta) - 1.0), 100.0 * (c2.duration_wn / analytic_duration_wn(zeta) - 1.0));
         }
+    }
+}
+
+// --- the implicit integrator ---------------------------------------------------
+
+/// The implicit integrator's collision errors at one step per t_c/10 and t_c/50:
+/// `cargo test --release -p demps-core --test dem implicit_collision_error_table -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn implicit_collision_error_table() {
+    for per_tc in [10.0, 50.0] {
+        for zeta in [0.1, 0.3, 0.5, 0.9] {
+            let (e, tc) = force_free_separation(zeta);
+            let row: Vec<String> = [0.0, 0.25, 0.5, 0.75]
+                .iter()
+                .map(|&phase| {
+                    let c = collide_by::<2>(Integrator::Implicit, zeta, true, phase, per_tc, true);
+                    let pull = collide_by::<2>(Integrator::Implicit, zeta, false, phase, per_tc, true);
+                    format!("e {:+.3}% tc {:+.3}% (pulling e {:+.2}%)", 100.0 * (c.restitution / e - 1.0), 100.0 * (c.duration_wn / tc - 1.0), 100.0 * (pull.restitution / analytic_restitution(zeta) - 1.0))
+                })
+                .collect();
+            eprintln!("t_c/{per_tc} zeta {zeta}: {}", row.join(" | "));
+        }
+    }
+}
+
+/// Restitution and contact duration of the tension-free law at one implicit
+/// step per t_c/10 and t_c/50 (t_c the law's own duration, the force-free
+/// separation of the reference table), wherever in a step the grains touch.
+/// Targets: e within 2 % at t_c/10 and 1 % at t_c/50 for ζ ≤ 0.9 (measured
+/// by `implicit_collision_error_table`: at most 1.0 % and 0.05 %); the
+/// duration, interpolated by the test between steps, within 2.5 % and 0.2 %.
+#[test]
+fn implicit_binary_collision_restitution_and_duration_2d_and_3d() {
+    let within = |what: &str, got: f64, want: f64, tol: f64| assert!((got - want).abs() < tol * want, "{what}: {got} vs {want} (tolerance {} %)", 100.0 * tol);
+    for (per_tc, tol_e, tol_t) in [(10.0, 0.02, 0.025), (50.0, 0.01, 0.002)] {
+        for zeta in [0.1, 0.3, 0.5, 0.9] {
+            let (e, tc) = force_free_separation(zeta);
+            for phase in [0.0, 0.25, 0.5, 0.75] {
+                for (dim, c) in [("2D", collide_by::<2>(Integrator::Implicit, zeta, true, phase, per_tc, true)), ("3D", collide_by::<3>(Integrator::Implicit, zeta, true, phase, per_tc, true))] {
+                    within(&format!("{dim} t_c/{per_tc} ζ={zeta} phase {phase}: e"), c.restitution, e, tol_e);
+                    within(&format!("{dim} t_c/{per_tc} ζ={zeta} phase {phase}: t_c ω_n"), c.duration_wn, tc, tol_t);
+                }
+            }
+        }
+    }
+}
+
+/// The incline table (2 %) with one implicit step per 1e-4 s (t_c/30 of the
+/// grain on the plane) and per 1e-3 s (t_c/3).
+#[test]
+fn implicit_disk_sphere_and_block_on_an_incline() {
+    for mu in [0.3, 0.5] {
+        for theta in [10.0, 20.0, 30.0, 45.0, 60.0] {
+            let th = f64::to_radians(theta);
+            for dt in [1e-4, 1e-3] {
+                check_incline(Shape::Disk, mu, theta, incline_by::<2>(Integrator::Implicit, 1, dt, Shape::Disk, mu, th));
+                check_incline(Shape::Sphere, mu, theta, incline_by::<3>(Integrator::Implicit, 1, dt, Shape::Sphere, mu, th));
+                check_incline(Shape::Block, mu, theta, incline_by::<2>(Integrator::Implicit, 1, dt, Shape::Block, mu, th));
+            }
+        }
+    }
+}
+
+/// The paper's lump and constants (k_n = 1e6, η_n = 1e5: explicit limit
+/// 8.8e-7 s) with one implicit step per MPS step, 2.5e-4 s and 5e-5 s:
+/// shaken in free space its speeds decay instead of growing; resting on a
+/// floor under gravity for 0.1 s it stays there, every bond whole.
+#[test]
+fn implicit_paper_lump_is_stable_at_the_mps_step() {
+    let d = 0.01;
+    for dt in [2.5e-4, 5e-5] {
+        let mut g = mud_grains(&hex_lump(Vector([0.5, 0.5]), d));
+        for (i, v) in g.vel.iter_mut().enumerate() {
+            *v = Vector([1e-3 * ((i * 7) as f64).sin(), 1e-3 * ((i * 13) as f64).cos()]);
+        }
+        let mut p = params(1, Vector::zero());
+        p.integrator = Integrator::Implicit;
+        let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![ContactMaterial::mud()], p).unwrap();
+        dem.bond_touching(1e-6);
+        assert!(dem.stability_warnings(dt).is_empty());
+        let p0 = dem.momentum().0;
+        let spread = |dem: &Dem<2>| dem.grains.vel.iter().map(|v| (*v - p0 * (1.0 / (37.0 * 0.265))).norm()).fold(0.0, f64::max);
+        let v0 = spread(&dem);
+        for _ in 0..40 {
+            dem.step(dt).unwrap();
+        }
+        let v1 = spread(&dem);
+        assert!(v1 < v0, "dt {dt}: relative speeds grew from {v0} to {v1} m/s");
+
+        let pos = hex_lump(Vector([0.0, 0.5 * d + 3.0 * d * 3f64.sqrt() / 2.0]), d);
+        let mut floor = ContactMaterial::mud();
+        floor.cohesion = false;
+        let planes = vec![Plane { point: Vector::zero(), normal: Vector([0.0, 1.0]), material: 1 }];
+        let mut p = params(1, Vector([0.0, -9.81]));
+        p.integrator = Integrator::Implicit;
+        let mut dem = Dem::new(mud_grains(&pos), WallDisks::default(), planes, vec![ContactMaterial::mud(), floor], p).unwrap();
+        assert_eq!(dem.bond_touching(1e-6), 90);
+        let start = dem.grains.pos.clone();
+        let steps = (0.1 / dt).round() as usize;
+        for _ in 0..steps {
+            let s = dem.step(dt).unwrap();
+            assert_eq!((s.bonds, s.broken), (90, 0));
+        }
+        let vmax = dem.grains.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let dmax = dem.grains.pos.iter().zip(&start).map(|(a, b)| (*a - *b).norm()).fold(0.0, f64::max);
+        assert!(vmax < 1e-3, "dt {dt}: max speed {vmax} m/s");
+        assert!(dmax < 0.01 * d, "dt {dt}: moved {dmax} m");
     }
 }

@@ -171,7 +171,7 @@ fn lump_sim(dem: Option<(f64, bool)>) -> Simulation<2> {
             material: vec![0; n],
             id: (0..n as u32).collect(),
         };
-        let dp = DemParams { substeps: 100, skin: 0.1 * L0, gravity: Vector::zero(), domain_min: Vector([-10.0; 2]), domain_max: Vector([10.0; 2]), max_overlap: 0.5 };
+        let dp = DemParams { substeps: 100, integrator: Default::default(), skin: 0.1 * L0, gravity: Vector::zero(), domain_min: Vector([-10.0; 2]), domain_max: Vector([10.0; 2]), max_overlap: 0.5 };
         let mut dem = Dem::new(grains, WallDisks::default(), vec![], vec![ContactMaterial::mud()], dp).unwrap();
         dem.bond_touching(1e-3);
         let mut c = DemCoupling::new(dem, (0..n as u32).collect(), &s.particles).unwrap();

@@ -3,7 +3,7 @@
 //! The builders and the contact/bond dictionaries also serve the DEM of a
 //! coupled DEM-MPS run (`Simulation.attach_dem`).
 
-use demps_core::dem::{ContactMaterial, Dem, DemParams, DemStats, Grains, Plane, WallDisks};
+use demps_core::dem::{ContactMaterial, Dem, DemParams, DemStats, Grains, Integrator, Plane, WallDisks};
 use demps_core::Vector;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
@@ -101,6 +101,10 @@ pub(crate) fn build<const D: usize>(
     let mats = materials.iter().enumerate().map(|(k, m)| material(m.cast::<PyDict>()?, k)).collect::<PyResult<Vec<_>>>()?;
     let p = DemParams {
         substeps: req(params, "substeps")?,
+        integrator: match get::<String>(params, "integrator")? {
+            Some(name) => Integrator::parse(&name).map_err(|e| PyValueError::new_err(e.to_string()))?,
+            None => Integrator::Explicit,
+        },
         skin: req(params, "skin")?,
         gravity: vector::<D>(req(params, "gravity")?, "params.gravity")?,
         domain_min: vector::<D>(req(params, "domain_min")?, "params.domain_min")?,
@@ -119,6 +123,7 @@ pub(crate) fn stats_dict<'py>(py: Python<'py>, s: &DemStats) -> PyResult<Bound<'
     d.set_item("rebuilds", s.rebuilds)?;
     d.set_item("max_overlap", s.max_overlap)?;
     d.set_item("contact_updates", s.contact_updates)?;
+    d.set_item("iterations", s.iterations)?;
     Ok(d)
 }
 

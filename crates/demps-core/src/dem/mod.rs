@@ -9,12 +9,14 @@
 //! | grains, fixed wall disks, planes | [`grains`] |
 //! | candidate contacts with skin, history, incidence | [`pairs`] |
 //! | sub-cycled symplectic integrator, bond log, stability guard | [`system`] |
+//! | implicit integrator: L-stable SDIRK2, contacts at the stages' end | [`implicit`] |
 //! | rotation in 2D and 3D from one source | [`kinematics`] |
 //! | the DEM's part of a checkpoint (`dem.` arrays) | [`checkpoint`] |
 
 pub mod checkpoint;
 pub mod contact_law;
 pub mod grains;
+pub mod implicit;
 pub mod kinematics;
 pub mod material;
 pub mod pairs;
@@ -23,4 +25,4 @@ pub mod system;
 pub use contact_law::{ContactState, pair_key};
 pub use grains::{Grains, Plane, WallDisks};
 pub use material::ContactMaterial;
-pub use system::{BrokenBond, ContactRecord, Dem, DemParams, DemStats, Energy, StabilityWarning};
+pub use system::{BrokenBond, ContactRecord, Dem, DemParams, DemStats, Energy, Integrator, StabilityWarning};

@@ -31,17 +31,40 @@
 
 use super::contact_law::{self, key_ids, ContactGeometry, ContactState, Outcome};
 use super::grains::{Grains, Plane, WallDisks};
+use super::implicit::{Base, Implicit, StepInput};
 use super::kinematics::{spin_add, spin_cross, Spin};
-use super::material::{ContactMaterial, LawTable};
+use super::material::{ContactMaterial, LawTable, PairLaw};
 use super::pairs::{PairList, PairSlot, Partner};
 use crate::error::{check_lengths, input_err, Error, Result};
 use crate::parallel::any_mut;
 use crate::vector::Vector;
 
+/// How the contact forces are integrated in time (docs/physics.md §15).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Integrator {
+    /// Symplectic Euler, forces at the start of each sub-step (the paper's).
+    #[default]
+    Explicit,
+    /// Two-stage L-stable SDIRK, forces at the end of each stage
+    /// ([`super::implicit`]): stable for any stiffness and damping.
+    Implicit,
+}
+
+impl Integrator {
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "explicit" => Ok(Integrator::Explicit),
+            "implicit" => Ok(Integrator::Implicit),
+            _ => input_err("dem.integrator", format!("= {name:?}: must be \"explicit\" or \"implicit\"")),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct DemParams<const D: usize> {
     /// Sub-steps per outer step (paper: 100).
     pub substeps: usize,
+    pub integrator: Integrator,
     /// Extra search distance of the candidate list [m].
     pub skin: f64,
     /// Applied in the sub-steps (dry runs); zero when the MPS step applies it.
@@ -68,8 +91,11 @@ pub struct DemStats {
     pub rebuilds: usize,
     /// Largest overlap / mean diameter of any contact at the end of the step.
     pub max_overlap: f64,
-    /// Pair evaluations in this step (candidates × sub-steps).
+    /// Pair evaluations in this step (candidates × sub-steps; implicit:
+    /// links × operator applications).
     pub contact_updates: u64,
+    /// Conjugate-gradient iterations of the implicit stage solves.
+    pub iterations: u64,
 }
 
 /// A bond broken by eq. (24).
@@ -130,6 +156,7 @@ pub struct Dem<const D: usize> {
     pub broken: Vec<BrokenBond<D>>,
     laws: LawTable,
     pairs: PairList<D>,
+    implicit: Implicit<D>,
 }
 
 impl<const D: usize> Dem<D> {
@@ -184,7 +211,7 @@ impl<const D: usize> Dem<D> {
             return input_err("grains.id", format!("id {} is used twice", w[0]));
         }
         let laws = LawTable::new(&materials);
-        let mut dem = Dem { grains, walls, planes, materials, params, contacts: vec![], start: vec![], time: 0.0, step_count: 0, broken: vec![], laws, pairs: PairList::default() };
+        let mut dem = Dem { grains, walls, planes, materials, params, contacts: vec![], start: vec![], time: 0.0, step_count: 0, broken: vec![], laws, pairs: PairList::default(), implicit: Implicit::default() };
         dem.rebuild();
         Ok(dem)
     }
@@ -251,13 +278,21 @@ impl<const D: usize> Dem<D> {
             // then, so every break of an outer step is later than its start
             // (a resumed run's output keeps the breaks up to its checkpoint).
             let t_k = if k == n_sub { t0 + dt } else { self.time + sub };
-            if self.evaluate_pairs(sub) {
+            let moved_too_far = if self.params.integrator == Integrator::Implicit {
+                let far = self.implicit_substep(sub, half_skin2, (k, n_sub), carried, dt)?;
                 self.log_breaks(&mut stats, t_k);
-            }
-            stats.contact_updates += self.pairs.slots.len() as u64;
-            let moved_too_far = match carried {
-                None => self.integrate(sub, half_skin2),
-                Some((end, end_vel, apply)) => self.integrate_carried(sub, half_skin2, (k, n_sub), (end, end_vel), dt, apply),
+                stats.contact_updates += self.implicit.link_updates;
+                stats.iterations += self.implicit.iterations;
+                far
+            } else {
+                if self.evaluate_pairs(sub) {
+                    self.log_breaks(&mut stats, t_k);
+                }
+                stats.contact_updates += self.pairs.slots.len() as u64;
+                match carried {
+                    None => self.integrate(sub, half_skin2),
+                    Some((end, end_vel, apply)) => self.integrate_carried(sub, half_skin2, (k, n_sub), (end, end_vel), dt, apply),
+                }
             };
             self.time = t_k;
             if moved_too_far {
@@ -329,6 +364,67 @@ impl<const D: usize> Dem<D> {
                 stats.broken += 1;
             }
         }
+    }
+
+    /// One implicit sub-step of length `h` ([`super::implicit`]): the
+    /// contacts solved at the end of its stages, then the grains moved by
+    /// their base motion (free flight, or the MPS path when `carried`) plus
+    /// the deviation the contacts caused. True if a grain has moved more
+    /// than half the skin since the candidate list was built.
+    fn implicit_substep(&mut self, h: f64, half_skin2: f64, (k, n): (usize, usize), carried: Option<(&[Vector<D>], &[Vector<D>], bool)>, outer_dt: f64) -> Result<bool> {
+        let ng = self.grains.len();
+        let info: Vec<(PairLaw, ContactGeometry<D>)> = self.pairs.slots.iter().map(|s| (*self.slot_law(s), slot_geometry(s, &self.grains, &self.walls, &self.planes).0)).collect();
+        let drift: Vec<Vector<D>> = match carried {
+            Some((end, _, _)) => (0..ng).map(|i| (end[i] - self.start[i]) * (1.0 / outer_dt)).collect(),
+            None => vec![],
+        };
+        let dv0: Vec<Vector<D>> = match carried {
+            Some(_) => (0..ng).map(|i| self.grains.vel[i] - drift[i]).collect(),
+            None => vec![Vector::zero(); ng],
+        };
+        let base = match carried {
+            Some(_) => Base::Carried { drift: &drift },
+            None => Base::Free { gravity: self.params.gravity },
+        };
+        let apply = carried.is_none_or(|c| c.2);
+        let input = StepInput { h, base, dv0: &dv0, apply };
+        let out = self.implicit.step(&self.grains, &mut self.pairs, &input, &info).map_err(|e| Error::DemNotConverged {
+            iterations: e.iterations,
+            residual: e.residual,
+            time: self.time,
+            step: self.step_count + 1,
+        })?;
+        let (before, after) = ((k - 1) as f64 / n as f64, k as f64 / n as f64);
+        let g = &mut self.grains;
+        let mut far = false;
+        for i in 0..ng {
+            match carried {
+                None => {
+                    if g.mass[i].is_finite() {
+                        g.pos[i] += g.vel[i] * h + self.params.gravity * (0.5 * h * h) + out.dx[i];
+                        g.vel[i] += self.params.gravity * h + out.dv[i];
+                    } else {
+                        g.pos[i] += g.vel[i] * h;
+                    }
+                }
+                Some((end, end_vel, _)) => {
+                    let path = end[i] - self.start[i];
+                    let dx = g.pos[i] - (self.start[i] + path * before) + out.dx[i];
+                    if k == n {
+                        g.pos[i] = end[i] + dx;
+                        g.vel[i] = end_vel[i] + out.dv[i];
+                    } else {
+                        g.pos[i] = self.start[i] + path * after + dx;
+                        g.vel[i] = drift[i] + out.dv[i];
+                    }
+                }
+            }
+            if g.inertia[i].is_finite() {
+                spin_add(&mut g.spin[i], &out.dw[i], 1.0);
+            }
+            far |= (g.pos[i] - self.pairs.built_at[i]).norm_squared() > half_skin2;
+        }
+        Ok(far)
     }
 
     /// Kick and drift every grain; true if one has moved more than half
@@ -481,7 +577,11 @@ impl<const D: usize> Dem<D> {
     /// spring, δt < 2√(m/k_n), and the dashpot, δt < 2m/(Z η_n), with m the
     /// smallest grain mass and Z the largest coordination number now (at
     /// least 1). Each warning says by how much and how many sub-steps would do.
+    /// The implicit integrator has no such limit.
     pub fn stability_warnings(&self, dt: f64) -> Vec<StabilityWarning> {
+        if self.params.integrator == Integrator::Implicit {
+            return vec![];
+        }
         let g = &self.grains;
         let m = g.mass.iter().cloned().filter(|m| m.is_finite()).fold(f64::INFINITY, f64::min);
         if !m.is_finite() {
@@ -557,23 +657,7 @@ fn two_disk_geometry<const D: usize>(xi: Vector<D>, ri: f64, xj: Vector<D>, rj: 
 /// candidate pair in one sub-step.
 fn evaluate_slot<const D: usize>(s: &mut PairSlot<D>, g: &Grains<D>, walls: &WallDisks<D>, planes: &[Plane<D>], laws: &LawTable, dt: f64) {
     let i = s.i as usize;
-    let zero_spin: Spin = [0.0; 3];
-    let (geo, vj, wj, mj) = match s.partner {
-        Partner::Grain(j) => {
-            let j = j as usize;
-            (grain_pair_geometry(g, i, j), g.vel[j], g.spin[j], g.material[j])
-        }
-        Partner::Wall(w) => {
-            let w = w as usize;
-            (two_disk_geometry(g.pos[i], g.radius[i], walls.pos[w], walls.radius[w]), Vector::zero(), zero_spin, walls.material[w])
-        }
-        Partner::Plane(k) => {
-            let p = &planes[k as usize];
-            let overlap = g.radius[i] - (g.pos[i] - p.point).dot(&p.normal);
-            let geo = ContactGeometry { normal: -p.normal, overlap, arm_i: g.radius[i] - 0.5 * overlap, arm_j: 0.0, mean_diameter: 2.0 * g.radius[i] };
-            (geo, Vector::zero(), zero_spin, p.material)
-        }
-    };
+    let (geo, vj, wj, mj) = slot_geometry(s, g, walls, planes);
     let law = laws.get(g.material[i], mj);
     let fresh = !s.active;
     if fresh {
@@ -606,6 +690,29 @@ fn evaluate_slot<const D: usize>(s: &mut PairSlot<D>, g: &Grains<D>, walls: &Wal
             s.active = false;
             s.broke = Some(tension);
             clear_output(s);
+        }
+    }
+}
+
+/// Geometry of a candidate pair now, and its partner's velocity, spin and
+/// material (a wall or plane is at rest).
+fn slot_geometry<const D: usize>(s: &PairSlot<D>, g: &Grains<D>, walls: &WallDisks<D>, planes: &[Plane<D>]) -> (ContactGeometry<D>, Vector<D>, Spin, u16) {
+    let i = s.i as usize;
+    let zero_spin: Spin = [0.0; 3];
+    match s.partner {
+        Partner::Grain(j) => {
+            let j = j as usize;
+            (grain_pair_geometry(g, i, j), g.vel[j], g.spin[j], g.material[j])
+        }
+        Partner::Wall(w) => {
+            let w = w as usize;
+            (two_disk_geometry(g.pos[i], g.radius[i], walls.pos[w], walls.radius[w]), Vector::zero(), zero_spin, walls.material[w])
+        }
+        Partner::Plane(k) => {
+            let p = &planes[k as usize];
+            let overlap = g.radius[i] - (g.pos[i] - p.point).dot(&p.normal);
+            let geo = ContactGeometry { normal: -p.normal, overlap, arm_i: g.radius[i] - 0.5 * overlap, arm_j: 0.0, mean_diameter: 2.0 * g.radius[i] };
+            (geo, Vector::zero(), zero_spin, p.material)
         }
     }
 }

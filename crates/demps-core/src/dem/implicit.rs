@@ -1,0 +1,788 @@
+//! The implicit DEM step (`dem.integrator = "implicit"`; docs/physics.md
+//! §15.1): the contact forces of eqs (21)–(24) taken at the end of each
+//! stage of a two-stage, L-stable, second-order SDIRK scheme (Alexander
+//! 1977, γ = 1 − 1/√2), so that one step as long as the MPS step is stable
+//! for any stiffness and damping.
+//!
+//! # The scheme
+//!
+//! Each grain moves on a known base motion (free flight under gravity in a
+//! dry run; the MPS path in dem-mps) plus a deviation δq = (δv, δω) that
+//! only the contacts cause. A contact sees the relative contact-point
+//! velocity u = G q and the relative displacement D since the step began
+//! (Ḋ = u); its springs are incremental in D (eq. 23), its dashpots act on
+//! u (eq. 22), so its force is affine in δq:
+//!
+//!   f = f₀ + A G δq,  A = w_s τ K + w_d C,
+//!
+//! with K = k_n nnᵀ + k_s (I − nnᵀ), C the same with η, τ = γ h, and the
+//! normal n and arms frozen at the start of the step. A stage is a
+//! backward-Euler step of length τ from its start value δq̂:
+//!
+//!   (M + τ Gᵀ A G) δq = M δq̂ − τ Gᵀ f₀,
+//!
+//! symmetric positive definite; it is solved matrix-free by conjugate
+//! gradients with a Jacobi preconditioner. Stage 1 starts at δq̂ = δq₀ and
+//! D̂ = 0; stage 2 at δq̂ = δq₀ + ((1 − γ)/γ)(δq₁ − δq₀), D̂ = ((1 − γ)/γ) D₁,
+//! and its result is the step's end (the method is stiffly accurate).
+//!
+//! After each solve the forces are recomputed from the solution and the
+//! stage's δq is rebuilt from them (δq = δq̂ − τ M⁻¹ Gᵀ f): each contact's
+//! force acts on its two grains with opposite signs, so momentum is
+//! conserved to round-off whatever the solver's tolerance.
+//!
+//! # Contacts that change during a step (an active-set loop)
+//!
+//! - A pair not in contact at the start whose gap closes within the step
+//!   at its start approach rate (touch at the fraction φ of the step) is a
+//!   *fresh* contact: its spring starts from the gap, e_n = k_n (s₀ + n·D),
+//!   and its dashpot is weighted by 1 − φ in both stages, which integrates
+//!   the dashpot's jump at the touch exactly; its spring acts in stage 1
+//!   only if the touch comes before that stage (φ < γ). Without the weight
+//!   the restitution at h = t_c/10 depends by up to 9 % on where in the
+//!   step the grains touch; with it by about 1 % (tests/dem.rs).
+//! - A tension-free contact whose normal force would pull is released for
+//!   the stage (and taken back if a later round presses it again); a
+//!   pulling (not tension-free) contact is released once its overlap at
+//!   the stage is gone.
+//! - A frictional contact whose tangential force passes μ f_n slides: its
+//!   tangential force is μ f_n along its trial direction, with f_n from the
+//!   round before (lagged, so the system stays symmetric), until f_n
+//!   settles.
+//! - A bond whose accumulated normal displacement passes the break strain
+//!   (eq. 24) at the end of the step is broken and the step solved again
+//!   without it, as is a pair that was not expected to touch but overlaps
+//!   at the end (it becomes fresh with φ from its end overlap).
+
+use super::contact_law::{self, ContactGeometry, ContactState};
+use super::grains::Grains;
+use super::kinematics::{moment, spin_add, spin_cross, Spin};
+use super::material::PairLaw;
+use super::pairs::{PairList, Partner};
+use crate::parallel::any_mut;
+use crate::vector::Vector;
+
+/// γ = 1 − 1/√2 of the L-stable two-stage SDIRK scheme.
+pub const GAMMA: f64 = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
+
+/// Relative tolerance of the stage solves (preconditioned residual).
+const TOLERANCE: f64 = 1e-11;
+/// Iterations of one stage solve before the run stops.
+pub const MAX_ITERATIONS: usize = 2000;
+/// Active-set rounds per stage, and re-solves of a step for new events.
+const MAX_ROUNDS: usize = 30;
+const MAX_EVENTS: usize = 8;
+
+/// How a candidate pair takes part in this step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    /// In contact (or bonded) at the start of the step.
+    Continuing,
+    /// Touches at the fraction `phi` of the step.
+    Fresh { phi: f64 },
+    /// Not in contact during this step.
+    Apart,
+}
+
+/// One candidate pair during a step: frozen geometry, its law, and the
+/// stage's linearisation f = f₀ + A G δq.
+#[derive(Clone, Copy, Debug)]
+struct Link<const D: usize> {
+    mode: Mode,
+    geo: ContactGeometry<D>,
+    /// The partner grain, if the pair is two grains (walls and planes are fixed).
+    j: Option<usize>,
+    law: PairLaw,
+    /// Springs at the start (the tangential one turned into the tangent plane).
+    spring_n: f64,
+    spring_s: Vector<D>,
+    xi_n: f64,
+    bonded: bool,
+    /// In this stage's system (not released).
+    on: bool,
+    /// Sliding: the tangential force's direction, and μ f_n of the last round.
+    slide: Option<(Vector<D>, f64)>,
+    /// A = a_n nnᵀ + a_t (I − nnᵀ), and f₀.
+    a_n: f64,
+    a_t: f64,
+    f0: Vector<D>,
+    /// Relative displacement at the end of stage 1 and of the step.
+    d1: Vector<D>,
+    d2: Vector<D>,
+    /// Contact force now (on i: −f), and the relative velocity of the stage.
+    f: Vector<D>,
+    u: Vector<D>,
+    /// Grain i of the pair, and the base relative velocity at the stage.
+    i: usize,
+    ub: Vector<D>,
+}
+
+/// Buffers of the implicit step, kept between steps.
+#[derive(Clone, Debug, Default)]
+pub struct Implicit<const D: usize> {
+    links: Vec<Link<D>>,
+    /// Base motion of each grain at the current stage: velocity and spin.
+    base_v: Vec<Vector<D>>,
+    base_w: Vec<Spin>,
+    /// δq₀, δq̂, the stage's δq, and stage 1's δq.
+    dq0: (Vec<Vector<D>>, Vec<Spin>),
+    hat: (Vec<Vector<D>>, Vec<Spin>),
+    dq: (Vec<Vector<D>>, Vec<Spin>),
+    dq1: (Vec<Vector<D>>, Vec<Spin>),
+    cg: Cg<D>,
+    /// CG iterations of the last step.
+    pub iterations: u64,
+    /// Operator applications × links of the last step (pair evaluations).
+    pub link_updates: u64,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Cg<const D: usize> {
+    r: Field<D>,
+    z: Field<D>,
+    p: Field<D>,
+    ap: Field<D>,
+    rhs: Field<D>,
+    diag: (Vec<f64>, Vec<f64>),
+}
+
+type Field<const D: usize> = (Vec<Vector<D>>, Vec<Spin>);
+
+/// How the grains move without contact forces over one step of length h.
+#[derive(Clone, Copy)]
+pub enum Base<'a, const D: usize> {
+    /// Free flight: v(t) = v₀ + g t.
+    Free { gravity: Vector<D> },
+    /// Carried by the MPS step: the drift velocity of its path.
+    Carried { drift: &'a [Vector<D>] },
+}
+
+/// What the step must know of the grains besides their state.
+pub struct StepInput<'a, const D: usize> {
+    pub h: f64,
+    pub base: Base<'a, D>,
+    /// δv at the start (carried: v − drift; free: zero).
+    pub dv0: &'a [Vector<D>],
+    /// With false, the contacts evolve on the base motion but move nothing.
+    pub apply: bool,
+}
+
+/// What the step produced per grain: the deviation of velocity, spin and
+/// position from the base motion at the end of the step.
+pub struct StepOutput<const D: usize> {
+    pub dv: Vec<Vector<D>>,
+    pub dw: Vec<Spin>,
+    pub dx: Vec<Vector<D>>,
+}
+
+/// A stage solve that did not converge.
+#[derive(Clone, Copy, Debug)]
+pub struct NotConverged {
+    pub iterations: usize,
+    pub residual: f64,
+}
+
+fn zeros<const D: usize>(n: usize) -> Field<D> {
+    (vec![Vector::zero(); n], vec![[0.0; 3]; n])
+}
+
+impl<const D: usize> Implicit<D> {
+    /// One implicit step of the candidate pairs in `pairs` (built at the
+    /// grains' current positions). Sets each slot's state, activity and
+    /// output forces as the explicit sub-cycle does; `info[slot]` is the
+    /// pair's law and its geometry at the start of the step.
+    pub fn step(
+        &mut self,
+        g: &Grains<D>,
+        pairs: &mut PairList<D>,
+        input: &StepInput<D>,
+        info: &[(PairLaw, ContactGeometry<D>)],
+    ) -> Result<StepOutput<D>, NotConverged> {
+        let n = g.len();
+        let h = input.h;
+        let tau = GAMMA * h;
+        self.iterations = 0;
+        self.link_updates = 0;
+        for f in [&mut self.dq0, &mut self.hat, &mut self.dq, &mut self.dq1] {
+            *f = zeros(n);
+        }
+        self.dq0.0.copy_from_slice(input.dv0);
+        self.base_v.resize(n, Vector::zero());
+        self.base_w.clone_from(&g.spin);
+        // Links at the start of the step.
+        self.set_base(g, &input.base, 0.0);
+        self.links.clear();
+        for (k, s) in pairs.slots.iter().enumerate() {
+            let (law, geo) = info[k];
+            let j = partner_grain(s.partner);
+            let mut spring_s = s.state.spring_s;
+            let mode = if s.active {
+                // The stored tangential spring turned into today's tangent plane.
+                contact_law::tangential::accumulate(&mut spring_s, &geo.normal, &Vector::zero(), 0.0, &law);
+                Mode::Continuing
+            } else if geo.overlap > 0.0 {
+                Mode::Fresh { phi: 0.0 }
+            } else {
+                let u0 = self.relative(g, s.i as usize, j, &geo, &self.base_v, &self.base_w, None);
+                let approach = u0.dot(&geo.normal) + input.dv0[s.i as usize].dot(&geo.normal) - j.map_or(0.0, |j| input.dv0[j].dot(&geo.normal));
+                if approach > 0.0 && geo.overlap + h * approach > 0.0 {
+                    Mode::Fresh { phi: (-geo.overlap / (h * approach)).clamp(0.0, 1.0) }
+                } else {
+                    Mode::Apart
+                }
+            };
+            let (spring_n, xi_n, bonded) = if s.active { (s.state.spring_n, s.state.xi_n, s.state.bonded) } else { (0.0, 0.0, law.cohesion) };
+            self.links.push(Link {
+                mode,
+                geo,
+                j,
+                law,
+                spring_n,
+                spring_s: if s.active { spring_s } else { Vector::zero() },
+                xi_n,
+                bonded,
+                on: mode != Mode::Apart,
+                slide: None,
+                a_n: 0.0,
+                a_t: 0.0,
+                f0: Vector::zero(),
+                d1: Vector::zero(),
+                d2: Vector::zero(),
+                f: Vector::zero(),
+                u: Vector::zero(),
+                i: s.i as usize,
+                ub: Vector::zero(),
+            });
+        }
+        let fixed: Vec<bool> = (0..n).map(|i| !g.mass[i].is_finite()).collect();
+        let spin_fixed: Vec<bool> = (0..n).map(|i| !g.inertia[i].is_finite()).collect();
+        let mut broken = vec![None; self.links.len()];
+        for _event in 0..MAX_EVENTS {
+            // Stage 1 from δq₀, D̂ = 0.
+            self.hat.0.clone_from(&self.dq0.0);
+            self.hat.1.clone_from(&self.dq0.1);
+            self.set_base(g, &input.base, GAMMA * h);
+            self.stage(g, pairs, 1, tau, input.apply, &fixed, &spin_fixed)?;
+            self.dq1.0.clone_from(&self.dq.0);
+            self.dq1.1.clone_from(&self.dq.1);
+            // Stage 2 from the extrapolation of stage 1.
+            let c = (1.0 - GAMMA) / GAMMA;
+            for i in 0..n {
+                self.hat.0[i] = self.dq0.0[i] + (self.dq1.0[i] - self.dq0.0[i]) * c;
+                let mut w = self.dq0.1[i];
+                for k in 0..3 {
+                    w[k] += (self.dq1.1[i][k] - self.dq0.1[i][k]) * c;
+                }
+                self.hat.1[i] = w;
+            }
+            self.set_base(g, &input.base, h);
+            self.stage(g, pairs, 2, tau, input.apply, &fixed, &spin_fixed)?;
+            // Events at the end of the step: bonds past eq. (24), pairs that touch after all.
+            let mut changed = false;
+            for (k, l) in self.links.iter_mut().enumerate() {
+                let dn = l.d2.dot(&l.geo.normal);
+                match l.mode {
+                    Mode::Apart => {
+                        if l.geo.overlap + dn > 0.0 && dn > 0.0 {
+                            l.mode = Mode::Fresh { phi: (-l.geo.overlap / dn).clamp(0.0, 1.0) };
+                            l.on = true;
+                            changed = true;
+                        }
+                    }
+                    _ if l.bonded && broken[k].is_none() => {
+                        let xi = end_xi(l);
+                        if contact_law::cohesion::breaks(xi, l.geo.mean_diameter, l.law.break_strain) {
+                            broken[k] = Some(-l.f.dot(&l.geo.normal));
+                            l.mode = Mode::Apart;
+                            l.on = false;
+                            changed = true;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        // The step's end: states, activity and output forces of every slot.
+        for (k, (s, l)) in pairs.slots.iter_mut().zip(self.links.iter()).enumerate() {
+            s.broke = broken[k];
+            let dn = l.d2.dot(&l.geo.normal);
+            let s_end = l.geo.overlap + dn;
+            if l.mode == Mode::Apart || (!l.bonded && s_end <= 0.0) {
+                s.active = false;
+                clear(s);
+                continue;
+            }
+            let mut st = ContactState { key: s.state.key, spring_n: 0.0, spring_s: Vector::zero(), xi_n: end_xi(l), bonded: l.bonded };
+            let (ks_factor, e_n0, e_s0) = spring_start(l);
+            let d_t = l.d2 - l.geo.normal * dn;
+            st.spring_n = e_n0 + l.law.kn * dn;
+            st.spring_s = e_s0 + d_t * (l.law.ks * ks_factor);
+            let f_n = l.f.dot(&l.geo.normal);
+            let f_t = l.f - l.geo.normal * f_n;
+            if l.slide.is_some() {
+                // As the explicit cap does: spring + dashpot give exactly the
+                // sliding force.
+                let u_t = l.u - l.geo.normal * l.u.dot(&l.geo.normal);
+                st.spring_s = f_t - u_t * l.law.eta_s;
+            }
+            s.state = st;
+            s.active = true;
+            s.force_i = -l.f;
+            let (ti, tj) = contact_law::ContactForce { normal: f_n, tangential: f_t }.torques(&l.geo);
+            s.torque_i = ti;
+            s.torque_j = tj;
+            s.f_n = f_n;
+            s.f_s = f_t.norm();
+            s.strain = s_end / l.geo.mean_diameter;
+        }
+        // Deviations at the end: δq₂, and δx = h((1 − γ) δq₁ + γ δq₂).
+        let mut out = StepOutput { dv: self.dq.0.clone(), dw: self.dq.1.clone(), dx: vec![Vector::zero(); n] };
+        for i in 0..n {
+            out.dx[i] = (self.dq1.0[i] * (1.0 - GAMMA) + self.dq.0[i] * GAMMA) * h;
+        }
+        Ok(out)
+    }
+
+    fn set_base(&mut self, g: &Grains<D>, base: &Base<D>, t: f64) {
+        for i in 0..g.len() {
+            self.base_v[i] = match base {
+                Base::Free { gravity } => {
+                    if g.mass[i].is_finite() {
+                        g.vel[i] + *gravity * t
+                    } else {
+                        g.vel[i]
+                    }
+                }
+                Base::Carried { drift } => drift[i],
+            };
+        }
+    }
+
+    /// u = G q for one link, q = base (+ δq when given).
+    #[allow(clippy::too_many_arguments)]
+    fn relative(&self, _g: &Grains<D>, i: usize, j: Option<usize>, geo: &ContactGeometry<D>, v: &[Vector<D>], w: &[Spin], dq: Option<&Field<D>>) -> Vector<D> {
+        let q = |k: usize| -> (Vector<D>, Spin) {
+            match dq {
+                Some((dv, dw)) => {
+                    let mut s = w[k];
+                    spin_add(&mut s, &dw[k], 1.0);
+                    (v[k] + dv[k], s)
+                }
+                None => (v[k], w[k]),
+            }
+        };
+        let (vi, wi) = q(i);
+        let mut u = vi + spin_cross(&wi, &(geo.normal * geo.arm_i));
+        if let Some(j) = j {
+            let (vj, wj) = q(j);
+            u -= vj + spin_cross(&wj, &(geo.normal * (-geo.arm_j)));
+        }
+        u
+    }
+
+    /// One stage: assemble, solve, check the active set; repeat until it
+    /// settles. Leaves the stage's δq in `self.dq` and its D in d1 or d2.
+    #[allow(clippy::too_many_arguments)]
+    fn stage(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, which: usize, tau: f64, apply: bool, fixed: &[bool], spin_fixed: &[bool]) -> Result<(), NotConverged> {
+        let extrapolate = if which == 1 { 0.0 } else { (1.0 - GAMMA) / GAMMA };
+        {
+            // Base relative velocity of each link at the stage.
+            let (bv, bw) = (&self.base_v, &self.base_w);
+            any_mut(&mut self.links, |_, l| {
+                l.ub = link_velocity(l.i, l, bv, bw);
+                false
+            });
+        }
+        self.dq.0.clone_from(&self.hat.0);
+        self.dq.1.clone_from(&self.hat.1);
+        for round in 0..MAX_ROUNDS {
+            // Linearisation of every link that is on.
+            any_mut(&mut self.links, |_, l| {
+                let d_hat = l.d1 * extrapolate;
+                let ub = l.ub;
+                linearise(l, which, tau, &d_hat, &ub);
+                false
+            });
+            if apply {
+                self.solve(g, pairs, tau, fixed, spin_fixed)?;
+            }
+            // Forces from the solution, D of the stage, the active set.
+            let (dv, dw) = (&self.dq.0, &self.dq.1);
+            let changed = any_mut(&mut self.links, |_, l| {
+                let u = l.ub + link_velocity(l.i, l, dv, dw);
+                let d = l.d1 * extrapolate + u * tau;
+                l.u = u;
+                if which == 1 {
+                    l.d1 = d;
+                } else {
+                    l.d2 = d;
+                }
+                if l.mode == Mode::Apart {
+                    l.f = Vector::zero();
+                    return false;
+                }
+                let ub = l.ub;
+                let f = l.f0 + apply_a(l, &(u - ub));
+                settle(l, which, &f, &d, tau, &u, &ub, round)
+            });
+            // δq rebuilt from the forces (momentum to round-off).
+            if apply {
+                self.rebuild_dq(g, pairs, tau, fixed, spin_fixed);
+            }
+            if !changed {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// Write −f of every link into the slots (force on i; torques on i, j),
+    /// f = `f(link, u)` with u = G x the link's relative velocity from x
+    /// alone (no base motion), or f = `f(link, 0)` when `x` is None.
+    fn scatter(&self, pairs: &mut PairList<D>, x: Option<&Field<D>>, f: impl Fn(&Link<D>, &Vector<D>) -> Vector<D> + Sync) {
+        let links = &self.links;
+        let body = |k: usize, s: &mut super::pairs::PairSlot<D>| {
+            let l = &links[k];
+            let fk = if l.on && l.mode != Mode::Apart {
+                let u = match x {
+                    Some((v, w)) => link_velocity(s.i as usize, l, v, w),
+                    None => Vector::zero(),
+                };
+                f(l, &u)
+            } else {
+                Vector::zero()
+            };
+            s.force_i = -fk;
+            s.torque_i = moment(&(l.geo.normal * l.geo.arm_i), &(-fk));
+            s.torque_j = moment(&(l.geo.normal * l.geo.arm_j), &(-fk));
+            false
+        };
+        any_mut(&mut pairs.slots, body);
+    }
+
+    /// δq = δq̂ + τ M⁻¹ Σ (−Gᵀ f) from the links' forces.
+    fn rebuild_dq(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, tau: f64, fixed: &[bool], spin_fixed: &[bool]) {
+        self.scatter(pairs, None, |l, _| l.f);
+        let (hat, pairs) = (&self.hat, &*pairs);
+        per_grain(&mut self.dq, |i, v, w| {
+            let (f, t) = pairs.gather(i);
+            *v = if fixed[i] { Vector::zero() } else { hat.0[i] + f * (tau / g.mass[i]) };
+            *w = hat.1[i];
+            if spin_fixed[i] {
+                *w = [0.0; 3];
+            } else {
+                spin_add(w, &t, tau / g.inertia[i]);
+            }
+            if D == 2 {
+                w[0] = 0.0;
+                w[1] = 0.0;
+            }
+        });
+    }
+
+    /// y = (M + τ Gᵀ A G) x, matrix-free through the slots' gather.
+    #[allow(clippy::too_many_arguments)]
+    fn apply_operator(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, tau: f64, x: &Field<D>, y: &mut Field<D>, fixed: &[bool], spin_fixed: &[bool]) {
+        self.link_updates += self.links.iter().filter(|l| l.on).count() as u64;
+        self.scatter(pairs, Some(x), apply_a);
+        let pairs = &*pairs;
+        per_grain(y, |i, v, w| {
+            let (f, t) = pairs.gather(i);
+            *v = if fixed[i] { x.0[i] } else { x.0[i] * g.mass[i] - f * tau };
+            for k in 0..3 {
+                w[k] = if spin_fixed[i] { x.1[i][k] } else { x.1[i][k] * g.inertia[i] - t[k] * tau };
+            }
+        });
+    }
+
+    /// Solve (M + τ Gᵀ A G) δq = M δq̂ − τ Gᵀ f₀ by Jacobi-preconditioned CG
+    /// for the increment y = δq − δq̂ from zero: its right-hand side is
+    /// −τ Gᵀ (f₀ + A G δq̂), the links' forces at δq̂, one pass.
+    fn solve(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, tau: f64, fixed: &[bool], spin_fixed: &[bool]) -> Result<(), NotConverged> {
+        let n = g.len();
+        let mut cg = std::mem::take(&mut self.cg);
+        for f in [&mut cg.r, &mut cg.z, &mut cg.p, &mut cg.ap, &mut cg.rhs] {
+            f.0.resize(n, Vector::zero());
+            f.1.resize(n, [0.0; 3]);
+        }
+        self.link_updates += self.links.iter().filter(|l| l.on).count() as u64;
+        let hat = std::mem::take(&mut self.hat);
+        self.scatter(pairs, Some(&hat), |l, u| l.f0 + apply_a(l, u));
+        self.hat = hat;
+        {
+            let pairs = &*pairs;
+            per_grain(&mut cg.r, |i, v, w| {
+                let (f, t) = pairs.gather(i);
+                *v = if fixed[i] { Vector::zero() } else { f * tau };
+                for k in 0..3 {
+                    w[k] = if spin_fixed[i] || (D == 2 && k < 2) { 0.0 } else { t[k] * tau };
+                }
+            });
+        }
+        // Jacobi: M plus the diagonal of τ Gᵀ A G.
+        cg.diag.0.clear();
+        cg.diag.1.clear();
+        for i in 0..n {
+            cg.diag.0.extend(std::iter::repeat_n(if fixed[i] { 1.0 } else { g.mass[i] }, D));
+            cg.diag.1.extend(std::iter::repeat_n(if spin_fixed[i] { 1.0 } else { g.inertia[i] }, 3));
+        }
+        for (s, l) in pairs.slots.iter().zip(self.links.iter()) {
+            if !l.on || l.mode == Mode::Apart {
+                continue;
+            }
+            let nn = &l.geo.normal;
+            let mut add = |grain: usize, arm: f64| {
+                for k in 0..D {
+                    if !fixed[grain] {
+                        cg.diag.0[grain * D + k] += tau * (l.a_t + (l.a_n - l.a_t) * nn[k] * nn[k]);
+                    }
+                }
+                for k in 0..3 {
+                    let along = if D == 2 { if k == 2 { 0.0 } else { 1.0 } } else { nn[k] * nn[k] };
+                    if !spin_fixed[grain] && !(D == 2 && k < 2) {
+                        cg.diag.1[grain * 3 + k] += tau * arm * arm * l.a_t * (1.0 - along);
+                    }
+                }
+            };
+            add(s.i as usize, l.geo.arm_i);
+            if let Some(j) = l.j {
+                add(j, l.geo.arm_j);
+            }
+        }
+        let dot = |a: &Field<D>, b: &Field<D>| -> f64 { a.0.iter().zip(&b.0).map(|(p, q)| p.dot(q)).sum::<f64>() + a.1.iter().zip(&b.1).map(|(p, q)| p[0] * q[0] + p[1] * q[1] + p[2] * q[2]).sum::<f64>() };
+        let precondition = |r: &Field<D>, z: &mut Field<D>, diag: &(Vec<f64>, Vec<f64>)| {
+            for i in 0..n {
+                for k in 0..D {
+                    z.0[i][k] = r.0[i][k] / diag.0[i * D + k];
+                }
+                for k in 0..3 {
+                    z.1[i][k] = r.1[i][k] / diag.1[i * 3 + k];
+                }
+            }
+        };
+        // The scale of the solution: M δq̂ and the force impulse, in the
+        // preconditioned norm.
+        per_grain(&mut cg.rhs, |i, v, w| {
+            *v = if fixed[i] { Vector::zero() } else { self.hat.0[i] * g.mass[i] };
+            for k in 0..3 {
+                w[k] = if spin_fixed[i] { 0.0 } else { self.hat.1[i][k] * g.inertia[i] };
+            }
+        });
+        let mut zb = std::mem::take(&mut cg.z);
+        precondition(&cg.rhs, &mut zb, &cg.diag);
+        let scale = dot(&cg.rhs, &zb).sqrt();
+        cg.z = zb;
+        precondition(&cg.r, &mut cg.z, &cg.diag);
+        let mut rz = dot(&cg.r, &cg.z);
+        let target = TOLERANCE * (scale + rz.sqrt());
+        let mut y = zeros(n);
+        let mut it = 0;
+        if rz.sqrt() > target {
+            cg.p.0.copy_from_slice(&cg.z.0);
+            cg.p.1.copy_from_slice(&cg.z.1);
+            loop {
+                let mut ap = std::mem::take(&mut cg.ap);
+                let p = std::mem::take(&mut cg.p);
+                self.apply_operator(g, pairs, tau, &p, &mut ap, fixed, spin_fixed);
+                cg.p = p;
+                cg.ap = ap;
+                let pap = dot(&cg.p, &cg.ap);
+                let alpha = rz / pap;
+                for i in 0..n {
+                    y.0[i] += cg.p.0[i] * alpha;
+                    cg.r.0[i] -= cg.ap.0[i] * alpha;
+                    for k in 0..3 {
+                        y.1[i][k] += cg.p.1[i][k] * alpha;
+                        cg.r.1[i][k] -= cg.ap.1[i][k] * alpha;
+                    }
+                }
+                it += 1;
+                precondition(&cg.r, &mut cg.z, &cg.diag);
+                let rz_new = dot(&cg.r, &cg.z);
+                if rz_new.sqrt() <= target {
+                    break;
+                }
+                if it >= MAX_ITERATIONS || !rz_new.is_finite() {
+                    self.cg = cg;
+                    return Err(NotConverged { iterations: it, residual: rz_new.sqrt() / (scale + target / TOLERANCE).max(f64::MIN_POSITIVE) });
+                }
+                let beta = rz_new / rz;
+                rz = rz_new;
+                for i in 0..n {
+                    cg.p.0[i] = cg.z.0[i] + cg.p.0[i] * beta;
+                    for k in 0..3 {
+                        cg.p.1[i][k] = cg.z.1[i][k] + cg.p.1[i][k] * beta;
+                    }
+                }
+            }
+        }
+        self.iterations += it as u64;
+        for i in 0..n {
+            self.dq.0[i] = self.hat.0[i] + y.0[i];
+            for k in 0..3 {
+                self.dq.1[i][k] = self.hat.1[i][k] + y.1[i][k];
+            }
+        }
+        self.cg = cg;
+        Ok(())
+    }
+}
+
+/// u = G x of a link for grain velocities and spins (v, w) alone.
+#[inline]
+fn link_velocity<const D: usize>(i: usize, l: &Link<D>, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
+    let mut u = v[i] + spin_cross(&w[i], &(l.geo.normal * l.geo.arm_i));
+    if let Some(j) = l.j {
+        u -= v[j] + spin_cross(&w[j], &(l.geo.normal * (-l.geo.arm_j)));
+    }
+    u
+}
+
+/// `f(i, v, ω)` for every grain's entry of a field, in parallel when many.
+fn per_grain<const D: usize>(field: &mut Field<D>, f: impl Fn(usize, &mut Vector<D>, &mut Spin) + Sync + Send) {
+    let (v, w) = field;
+    if v.len() < crate::parallel::SEQUENTIAL_BELOW {
+        for i in 0..v.len() {
+            f(i, &mut v[i], &mut w[i]);
+        }
+    } else {
+        use rayon::prelude::*;
+        v.par_iter_mut().zip(w.par_iter_mut()).enumerate().with_min_len(256).for_each(|(i, (a, b))| f(i, a, b));
+    }
+}
+
+/// The springs a link starts the step with, and the factor of its
+/// tangential stiffness: a fresh contact's normal spring starts from the
+/// gap (e_n = k_n s₀), its tangential one from zero and only over the
+/// part 1 − φ of the step it is in contact.
+fn spring_start<const D: usize>(l: &Link<D>) -> (f64, f64, Vector<D>) {
+    match l.mode {
+        Mode::Fresh { phi } => (1.0 - phi, l.law.kn * l.geo.overlap, Vector::zero()),
+        _ => (1.0, l.spring_n, l.spring_s),
+    }
+}
+
+/// ξ_n at the end of the step.
+fn end_xi<const D: usize>(l: &Link<D>) -> f64 {
+    let dn = l.d2.dot(&l.geo.normal);
+    match l.mode {
+        Mode::Fresh { .. } => l.geo.overlap + dn,
+        _ => l.xi_n + dn,
+    }
+}
+
+/// A u for a link: a_n n (n·u) + a_t (u − n (n·u)).
+#[inline]
+fn apply_a<const D: usize>(l: &Link<D>, u: &Vector<D>) -> Vector<D> {
+    let n = &l.geo.normal;
+    let un = u.dot(n);
+    *n * (l.a_n * un) + (*u - *n * un) * l.a_t
+}
+
+/// The stage's f = f₀ + A G δq for a link (see the module docs), from its
+/// start springs, the stage's D̂ and the base relative velocity u_b:
+/// f₀ = spring + w_s K (D̂ + τ u_b) + w_d C u_b.
+fn linearise<const D: usize>(l: &mut Link<D>, which: usize, tau: f64, d_hat: &Vector<D>, ub: &Vector<D>) {
+    let (ks_factor, e_n0, e_s0) = spring_start(l);
+    let (ws, wd) = match l.mode {
+        Mode::Fresh { phi } => (if which == 2 || phi < GAMMA { 1.0 } else { 0.0 }, 1.0 - phi),
+        _ => (1.0, 1.0),
+    };
+    let law = &l.law;
+    let n = l.geo.normal;
+    let (kn, ks) = (ws * law.kn, ws * law.ks * ks_factor);
+    let (cn, cs) = (wd * law.eta_n, wd * law.eta_s);
+    l.a_n = kn * tau + cn;
+    l.a_t = ks * tau + cs;
+    let d = *d_hat + *ub * tau;
+    let dn = d.dot(&n);
+    let ubn = ub.dot(&n);
+    let f_n0 = ws * e_n0 + kn * dn + cn * ubn;
+    let f_t0 = (e_s0 * ws) + (d - n * dn) * ks + (*ub - n * ubn) * cs;
+    l.f0 = n * f_n0 + f_t0;
+    if let Some((dir, cap)) = l.slide {
+        l.a_t = 0.0;
+        l.f0 = n * f_n0 + dir * cap;
+    }
+    if !l.on {
+        l.a_n = 0.0;
+        l.a_t = 0.0;
+        l.f0 = Vector::zero();
+    }
+}
+
+/// After a solve: the link's force from the solution, then the active
+/// set: release or take back a tension-free or parted contact, start or
+/// update sliding. True if the link's part in the system changed.
+#[allow(clippy::too_many_arguments)]
+fn settle<const D: usize>(l: &mut Link<D>, which: usize, f_trial: &Vector<D>, d: &Vector<D>, tau: f64, u: &Vector<D>, ub: &Vector<D>, round: usize) -> bool {
+    let n = l.geo.normal;
+    // The force the link would carry if it were on (for a released one too).
+    let f_full = if l.on {
+        *f_trial
+    } else {
+        let mut probe = *l;
+        probe.on = true;
+        let d_hat = *d - *u * tau;
+        linearise(&mut probe, which, tau, &d_hat, ub);
+        probe.f0 + apply_a(&probe, &(*u - *ub))
+    };
+    let f_n = f_full.dot(&n);
+    let overlap = l.geo.overlap + d.dot(&n);
+    let fresh_stage1 = matches!(l.mode, Mode::Fresh { .. }) && which == 1;
+    let want_on = if l.bonded {
+        true
+    } else if l.law.no_tension {
+        f_n > 0.0
+    } else {
+        overlap > 0.0 || fresh_stage1
+    };
+    let mut changed = false;
+    if want_on != l.on && round + 1 < MAX_ROUNDS {
+        l.on = want_on;
+        changed = true;
+    }
+    l.f = if l.on { f_full } else { Vector::zero() };
+    if l.on && !l.bonded {
+        let cap = l.law.friction * f_n.max(0.0);
+        let f_t = f_full - n * f_n;
+        match l.slide {
+            None if f_t.norm() > cap * (1.0 + 1e-12) && f_t.norm() > 0.0 => {
+                l.slide = Some((f_t * (1.0 / f_t.norm()), cap));
+                changed = true;
+            }
+            Some((dir, old)) => {
+                if (cap - old).abs() > 1e-10 * cap.max(1e-300) {
+                    l.slide = Some((dir, cap));
+                    changed = true;
+                }
+            }
+            None => {}
+        }
+    }
+    if l.on && l.law.no_tension && !l.bonded {
+        // Never pull: the released contact is off in the next round.
+        l.f = n * f_n.max(0.0) + (l.f - n * f_n);
+    }
+    changed
+}
+
+fn clear<const D: usize>(s: &mut super::pairs::PairSlot<D>) {
+    s.force_i = Vector::zero();
+    s.torque_i = [0.0; 3];
+    s.torque_j = [0.0; 3];
+    s.f_n = 0.0;
+    s.f_s = 0.0;
+    s.strain = 0.0;
+}
+
+/// The partner grain of a slot, if any.
+pub fn partner_grain(p: Partner) -> Option<usize> {
+    match p {
+        Partner::Grain(j) => Some(j as usize),
+        _ => None,
+    }
+}
