@@ -10,7 +10,9 @@ iterations, memory and threads, for the cases of docs/performance.md.
 Each benchmark runs in a fresh interpreter, so its peak memory is its own.
 A run builds the case, takes a few warm-up steps (buffers reach their
 size), then times a fixed number of steps of fixed dt. The mud drop runs
-whole (impact + 0.1 s). The `_surface` variants build the tank's walls as
+whole (impact + 0.1 s). The `_implicit` variants take one implicit DEM
+step per MPS step (dem.integrator = "implicit") instead of 100 explicit
+sub-steps. The `_surface` variants build the tank's walls as
 planes (geometry.tank.walls = "surface") instead of wall and dummy
 particles. The `_front` runs go whole to T = t sqrt(2g/a) = 1.98 and report
 the surge front x/a there and the simulated seconds per wall second.
@@ -20,6 +22,7 @@ Printed: one table; written: JSON with the machine.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import math
@@ -49,7 +52,9 @@ BENCHMARKS = {
     "dam3d_50k_front": ("dam3d_front", (18, "particles"), None),
     "dam3d_50k_surface_front": ("dam3d_front", (18, "surface"), None),
     "dem_heavy": ("dem_heavy", 42, 20),
+    "dem_heavy_implicit": ("dem_heavy", (42, "implicit"), 20),
     "mud_drop_dem-mps": ("mud_drop", "dem-mps", None),
+    "mud_drop_dem-mps_implicit": ("mud_drop", "dem-mps/implicit", None),
     "mud_drop_two-fluid": ("mud_drop", "two-fluid", None),
     "mud_drop_rigid": ("mud_drop", "rigid", None),
 }
@@ -118,9 +123,10 @@ def surge_front(x: np.ndarray, a: float, l0: float, min_neighbours: int = 3) -> 
     return best / a
 
 
-def dem_heavy(side: int) -> dict:
+def dem_heavy(side: int, integrator: str = "explicit") -> dict:
     """A cohesive mud lump (a hexagon of side `side`: 3 s (s - 1) + 1 grains)
-    falling into a pool, dem-mps with the paper's 100 sub-steps."""
+    falling into a pool, dem-mps with the paper's 100 sub-steps (explicit)
+    or one implicit DEM step per MPS step."""
     l0 = 0.002
     a = 1.0746 * l0
     width = 2 * (side - 1) * a
@@ -131,7 +137,7 @@ def dem_heavy(side: int) -> dict:
         "case": {"name": "dem_heavy", "dim": 2, "framework": "dem-mps"},
         "particles": {"l0": l0},
         "time": {"end": 1.0, "dt": 2e-5},
-        "dem": {"substeps": 100},
+        "dem": {"substeps": 100 if integrator == "explicit" else 1, "integrator": integrator},
         "materials": {"water": {"density": 1000.0, "viscosity": 1e-6},
                       "mud": {"density": 2650.0, "phase": "solid", "normal_stiffness": 1e4,
                               "shear_stiffness": 1e3, "normal_damping": 20.0,
@@ -177,7 +183,11 @@ def child(name: str, threads: int | None) -> dict:
     kind, size, steps = BENCHMARKS[name]
     base_rss = rss_mb()
     if kind == "mud_drop":
-        case = load_case(ROOT / "cases" / "mud_drop.toml").with_overrides(framework=size)
+        framework, _, integrator = size.partition("/")
+        case = load_case(ROOT / "cases" / "mud_drop.toml").with_overrides(framework=framework)
+        if integrator:  # one implicit DEM step per MPS step
+            case = dataclasses.replace(case, dem=dataclasses.replace(
+                case.dem, integrator=integrator, substeps=1))
     else:
         build = {"dam2d": dam2d, "dam3d": dam3d, "dam3d_front": dam3d_front, "dem_heavy": dem_heavy}[kind]
         d = build(*size) if isinstance(size, tuple) else build(size)

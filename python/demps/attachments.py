@@ -46,7 +46,8 @@ def dem_walls(p: Particles, walls: np.ndarray, wall_material: int) -> dict[str, 
 def dem_params(case: Case) -> dict[str, Any]:
     """The [dem] sub-cycle's settings as the core's DEM takes them (the skin
     in metres), for the dem-mps coupling and the dry DEM alike."""
-    return {"substeps": case.dem.substeps, "skin": case.dem.skin * case.l0,
+    return {"substeps": case.dem.substeps, "integrator": case.dem.integrator,
+            "skin": case.dem.skin * case.l0,
             "max_overlap": case.dem.max_overlap}
 
 

@@ -203,6 +203,7 @@ class Probe:
 @dataclass(frozen=True)
 class DemSettings:
     substeps: int
+    integrator: str
     skin: float
     bond_tolerance: float
     wall_contacts: bool
@@ -415,7 +416,7 @@ class Case:
             out["probes"] = [p.resolved() for p in self.probes]
         if self.dem is not None:
             d = self.dem
-            out["dem"] = {"substeps": d.substeps, "skin": d.skin,
+            out["dem"] = {"substeps": d.substeps, "integrator": d.integrator, "skin": d.skin,
                           "bond_tolerance": d.bond_tolerance, "wall_contacts": d.wall_contacts,
                           "max_overlap": d.max_overlap,
                           **({} if d.wall_material is None else
@@ -733,7 +734,7 @@ class _Loader:
         wall = v.get("wall_material")
         if wall is not None:
             self.known_material("dem.wall_material", wall, materials)
-        return DemSettings(substeps=v["substeps"], skin=v["skin"],
+        return DemSettings(substeps=v["substeps"], integrator=v["integrator"], skin=v["skin"],
                            bond_tolerance=v["bond_tolerance"],
                            wall_contacts=v["wall_contacts"], wall_material=wall,
                            max_overlap=v["max_overlap"])

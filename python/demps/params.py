@@ -516,11 +516,18 @@ PARAMS: list[Param] = [
           equation="docs/physics.md eq. (17.3)"),
     # [dem]
     Param("dem", "substeps", "int", None, 100, range=Range(lo=1),
-          doc="DEM sub-steps per time step: delta t = time.dt / substeps (paper: 100). A delta t "
-              "above the explicit spring or dashpot limit of the grains' contact constants is "
-              "refused when the run is set up, with the largest stable time.dt and the "
-              "sub-steps needed.",
+          doc="DEM sub-steps per time step: delta t = time.dt / substeps (paper: 100). With the "
+              "explicit integrator a delta t above the spring or dashpot limit of the grains' "
+              "contact constants is refused when the run is set up, with the largest stable "
+              "time.dt and the sub-steps needed; the implicit integrator has no such limit.",
           equation="delta t <= 2 sqrt(m/k_n) and delta t <= 2 m/(Z eta_n) (docs/physics.md §15)"),
+    Param("dem", "integrator", "str", None, "explicit", choices=("explicit", "implicit"),
+          doc="explicit: the paper's symplectic Euler, contact forces at the start of each "
+              "sub-step, stable only below the spring and dashpot limits. implicit: a two-stage "
+              "L-stable SDIRK scheme with the contact forces at the end of each stage, solved "
+              "as one sparse system: stable for any stiffness and damping, so one sub-step per "
+              "time step will do (set substeps = 1).",
+          equation="docs/physics.md §15.1"),
     Param("dem", "skin", "float", "l0", 0.1, range=NON_NEGATIVE,
           doc="Extra search distance of the contact list, built once per time step; a grain "
               "that moves half of it forces a rebuild."),
