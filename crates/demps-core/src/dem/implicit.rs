@@ -66,7 +66,7 @@ use crate::vector::Vector;
 pub const GAMMA: f64 = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
 
 /// Relative tolerance of the stage solves (preconditioned residual).
-const TOLERANCE: f64 = 1e-11;
+const TOLERANCE: f64 = 1e-9;
 /// Iterations of one stage solve before the run stops.
 pub const MAX_ITERATIONS: usize = 2000;
 /// Active-set rounds per stage, and re-solves of a step for new events.
@@ -130,10 +130,15 @@ pub struct Implicit<const D: usize> {
     dq: (Vec<Vector<D>>, Vec<Spin>),
     dq1: (Vec<Vector<D>>, Vec<Spin>),
     cg: Cg<D>,
+    /// The links of the stage's system in compact form, and each link's
+    /// output of the last pass: force on i, torques on i and on j.
+    ops: Vec<Op<D>>,
+    out: Vec<(Vector<D>, Spin, Spin)>,
     /// CG iterations of the last step.
     pub iterations: u64,
     /// Operator applications × links of the last step (pair evaluations).
     pub link_updates: u64,
+    on_links: u64,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -147,6 +152,69 @@ struct Cg<const D: usize> {
 }
 
 type Field<const D: usize> = (Vec<Vector<D>>, Vec<Spin>);
+
+/// What a pass over the links needs of one of them (a link that is off
+/// has a_n = a_t = 0 and f0 = 0): kept small, the passes are memory bound.
+#[derive(Clone, Copy, Debug, Default)]
+struct Op<const D: usize> {
+    i: u32,
+    /// The partner grain, or u32::MAX for a wall or plane.
+    j: u32,
+    n: Vector<D>,
+    arm_i: f64,
+    arm_j: f64,
+    a_n: f64,
+    a_t: f64,
+    f0: Vector<D>,
+}
+
+impl<const D: usize> Op<D> {
+    fn of(l: &Link<D>) -> Self {
+        let on = l.on && l.mode != Mode::Apart;
+        Op {
+            i: l.i as u32,
+            j: l.j.map_or(u32::MAX, |j| j as u32),
+            n: l.geo.normal,
+            arm_i: l.geo.arm_i,
+            arm_j: l.geo.arm_j,
+            a_n: if on { l.a_n } else { 0.0 },
+            a_t: if on { l.a_t } else { 0.0 },
+            f0: if on { l.f0 } else { Vector::zero() },
+        }
+    }
+    /// u = G x.
+    #[inline]
+    fn velocity(&self, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
+        let i = self.i as usize;
+        let mut u = v[i] + spin_cross(&w[i], &(self.n * self.arm_i));
+        if self.j != u32::MAX {
+            let j = self.j as usize;
+            u -= v[j] + spin_cross(&w[j], &(self.n * (-self.arm_j)));
+        }
+        u
+    }
+    /// A u.
+    #[inline]
+    fn a(&self, u: &Vector<D>) -> Vector<D> {
+        let un = u.dot(&self.n);
+        self.n * (self.a_n * un) + (*u - self.n * un) * self.a_t
+    }
+    /// (force on i, torque on i, torque on j) of a contact force f.
+    #[inline]
+    fn output(&self, f: &Vector<D>) -> (Vector<D>, Spin, Spin) {
+        let fi = -*f;
+        (fi, moment(&(self.n * self.arm_i), &fi), moment(&(self.n * self.arm_j), &fi))
+    }
+}
+
+/// What a pass over the links computes.
+#[derive(Clone, Copy)]
+enum Pass<'a, const D: usize> {
+    /// A G x.
+    Operator(&'a Field<D>),
+    /// f₀ + A G x: the forces at x.
+    ForcesAt(&'a Field<D>),
+}
 
 /// How the grains move without contact forces over one step of length h.
 #[derive(Clone, Copy)]
@@ -406,6 +474,9 @@ impl<const D: usize> Implicit<D> {
                 linearise(l, which, tau, &d_hat, &ub);
                 false
             });
+            self.ops.clear();
+            self.ops.extend(self.links.iter().map(Op::of));
+            self.on_links = self.links.iter().filter(|l| l.on && l.mode != Mode::Apart).count() as u64;
             if apply {
                 self.solve(g, pairs, tau, fixed, spin_fixed)?;
             }
@@ -439,36 +510,60 @@ impl<const D: usize> Implicit<D> {
         Ok(())
     }
 
-    /// Write −f of every link into the slots (force on i; torques on i, j),
-    /// f = `f(link, u)` with u = G x the link's relative velocity from x
-    /// alone (no base motion), or f = `f(link, 0)` when `x` is None.
-    fn scatter(&self, pairs: &mut PairList<D>, x: Option<&Field<D>>, f: impl Fn(&Link<D>, &Vector<D>) -> Vector<D> + Sync) {
-        let links = &self.links;
-        let body = |k: usize, s: &mut super::pairs::PairSlot<D>| {
-            let l = &links[k];
-            let fk = if l.on && l.mode != Mode::Apart {
-                let u = match x {
-                    Some((v, w)) => link_velocity(s.i as usize, l, v, w),
-                    None => Vector::zero(),
-                };
-                f(l, &u)
-            } else {
-                Vector::zero()
+    /// One pass over the links into `out` (force on i, torques on i, j).
+    fn pass(&mut self, what: Pass<D>) {
+        let ops = &self.ops;
+        self.out.resize(ops.len(), (Vector::zero(), [0.0; 3], [0.0; 3]));
+        let body = |k: usize, o: &mut (Vector<D>, Spin, Spin)| {
+            let op = &ops[k];
+            if op.a_n == 0.0 && op.a_t == 0.0 && op.f0 == Vector::zero() {
+                *o = (Vector::zero(), [0.0; 3], [0.0; 3]);
+                return false;
+            }
+            let f = match what {
+                Pass::Operator((v, w)) => op.a(&op.velocity(v, w)),
+                Pass::ForcesAt((v, w)) => op.f0 + op.a(&op.velocity(v, w)),
             };
-            s.force_i = -fk;
-            s.torque_i = moment(&(l.geo.normal * l.geo.arm_i), &(-fk));
-            s.torque_j = moment(&(l.geo.normal * l.geo.arm_j), &(-fk));
+            *o = op.output(&f);
             false
         };
-        any_mut(&mut pairs.slots, body);
+        any_mut(&mut self.out, body);
+    }
+
+    /// `out` from the links' forces `f`.
+    fn pass_forces(&mut self) {
+        let links = &self.links;
+        self.out.resize(links.len(), (Vector::zero(), [0.0; 3], [0.0; 3]));
+        let ops = &self.ops;
+        any_mut(&mut self.out, |k, o| {
+            *o = ops[k].output(&links[k].f);
+            false
+        });
+    }
+
+    /// Σ of `out` over grain i's links: (force, torque) on i.
+    #[inline]
+    fn gather(out: &[(Vector<D>, Spin, Spin)], pairs: &PairList<D>, i: usize) -> (Vector<D>, Spin) {
+        let (mut f, mut t) = (Vector::zero(), [0.0; 3]);
+        for (k, as_partner) in pairs.incident(i) {
+            let (fi, ti, tj) = &out[k];
+            if as_partner {
+                f -= *fi;
+                spin_add(&mut t, tj, 1.0);
+            } else {
+                f += *fi;
+                spin_add(&mut t, ti, 1.0);
+            }
+        }
+        (f, t)
     }
 
     /// δq = δq̂ + τ M⁻¹ Σ (−Gᵀ f) from the links' forces.
-    fn rebuild_dq(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, tau: f64, fixed: &[bool], spin_fixed: &[bool]) {
-        self.scatter(pairs, None, |l, _| l.f);
-        let (hat, pairs) = (&self.hat, &*pairs);
+    fn rebuild_dq(&mut self, g: &Grains<D>, pairs: &PairList<D>, tau: f64, fixed: &[bool], spin_fixed: &[bool]) {
+        self.pass_forces();
+        let (hat, out) = (&self.hat, &self.out);
         per_grain(&mut self.dq, |i, v, w| {
-            let (f, t) = pairs.gather(i);
+            let (f, t) = Self::gather(out, pairs, i);
             *v = if fixed[i] { Vector::zero() } else { hat.0[i] + f * (tau / g.mass[i]) };
             *w = hat.1[i];
             if spin_fixed[i] {
@@ -485,12 +580,12 @@ impl<const D: usize> Implicit<D> {
 
     /// y = (M + τ Gᵀ A G) x, matrix-free through the slots' gather.
     #[allow(clippy::too_many_arguments)]
-    fn apply_operator(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, tau: f64, x: &Field<D>, y: &mut Field<D>, fixed: &[bool], spin_fixed: &[bool]) {
-        self.link_updates += self.links.iter().filter(|l| l.on).count() as u64;
-        self.scatter(pairs, Some(x), apply_a);
-        let pairs = &*pairs;
+    fn apply_operator(&mut self, g: &Grains<D>, pairs: &PairList<D>, tau: f64, x: &Field<D>, y: &mut Field<D>, fixed: &[bool], spin_fixed: &[bool]) {
+        self.link_updates += self.on_links;
+        self.pass(Pass::Operator(x));
+        let out = &self.out;
         per_grain(y, |i, v, w| {
-            let (f, t) = pairs.gather(i);
+            let (f, t) = Self::gather(out, pairs, i);
             *v = if fixed[i] { x.0[i] } else { x.0[i] * g.mass[i] - f * tau };
             for k in 0..3 {
                 w[k] = if spin_fixed[i] { x.1[i][k] } else { x.1[i][k] * g.inertia[i] - t[k] * tau };
@@ -501,21 +596,21 @@ impl<const D: usize> Implicit<D> {
     /// Solve (M + τ Gᵀ A G) δq = M δq̂ − τ Gᵀ f₀ by Jacobi-preconditioned CG
     /// for the increment y = δq − δq̂ from zero: its right-hand side is
     /// −τ Gᵀ (f₀ + A G δq̂), the links' forces at δq̂, one pass.
-    fn solve(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, tau: f64, fixed: &[bool], spin_fixed: &[bool]) -> Result<(), NotConverged> {
+    fn solve(&mut self, g: &Grains<D>, pairs: &PairList<D>, tau: f64, fixed: &[bool], spin_fixed: &[bool]) -> Result<(), NotConverged> {
         let n = g.len();
         let mut cg = std::mem::take(&mut self.cg);
         for f in [&mut cg.r, &mut cg.z, &mut cg.p, &mut cg.ap, &mut cg.rhs] {
             f.0.resize(n, Vector::zero());
             f.1.resize(n, [0.0; 3]);
         }
-        self.link_updates += self.links.iter().filter(|l| l.on).count() as u64;
+        self.link_updates += self.on_links;
         let hat = std::mem::take(&mut self.hat);
-        self.scatter(pairs, Some(&hat), |l, u| l.f0 + apply_a(l, u));
+        self.pass(Pass::ForcesAt(&hat));
         self.hat = hat;
         {
-            let pairs = &*pairs;
+            let out = &self.out;
             per_grain(&mut cg.r, |i, v, w| {
-                let (f, t) = pairs.gather(i);
+                let (f, t) = Self::gather(out, pairs, i);
                 *v = if fixed[i] { Vector::zero() } else { f * tau };
                 for k in 0..3 {
                     w[k] = if spin_fixed[i] || (D == 2 && k < 2) { 0.0 } else { t[k] * tau };
@@ -529,27 +624,31 @@ impl<const D: usize> Implicit<D> {
             cg.diag.0.extend(std::iter::repeat_n(if fixed[i] { 1.0 } else { g.mass[i] }, D));
             cg.diag.1.extend(std::iter::repeat_n(if spin_fixed[i] { 1.0 } else { g.inertia[i] }, 3));
         }
-        for (s, l) in pairs.slots.iter().zip(self.links.iter()) {
-            if !l.on || l.mode == Mode::Apart {
-                continue;
-            }
-            let nn = &l.geo.normal;
-            let mut add = |grain: usize, arm: f64| {
-                for k in 0..D {
-                    if !fixed[grain] {
-                        cg.diag.0[grain * D + k] += tau * (l.a_t + (l.a_n - l.a_t) * nn[k] * nn[k]);
+        {
+            let ops = &self.ops;
+            let (dv, dw) = (&mut cg.diag.0, &mut cg.diag.1);
+            for (i, (dvi, dwi)) in dv.chunks_mut(D).zip(dw.chunks_mut(3)).enumerate() {
+                for (k, as_partner) in pairs.incident(i) {
+                    let op = &ops[k];
+                    if op.a_n == 0.0 && op.a_t == 0.0 {
+                        continue;
+                    }
+                    let arm = if as_partner { op.arm_j } else { op.arm_i };
+                    if !fixed[i] {
+                        for (c, d) in dvi.iter_mut().enumerate() {
+                            *d += tau * (op.a_t + (op.a_n - op.a_t) * op.n[c] * op.n[c]);
+                        }
+                    }
+                    if !spin_fixed[i] {
+                        for (c, d) in dwi.iter_mut().enumerate() {
+                            if D == 2 && c < 2 {
+                                continue;
+                            }
+                            let along = if D == 2 { 0.0 } else { op.n[c] * op.n[c] };
+                            *d += tau * arm * arm * op.a_t * (1.0 - along);
+                        }
                     }
                 }
-                for k in 0..3 {
-                    let along = if D == 2 { if k == 2 { 0.0 } else { 1.0 } } else { nn[k] * nn[k] };
-                    if !spin_fixed[grain] && !(D == 2 && k < 2) {
-                        cg.diag.1[grain * 3 + k] += tau * arm * arm * l.a_t * (1.0 - along);
-                    }
-                }
-            };
-            add(s.i as usize, l.geo.arm_i);
-            if let Some(j) = l.j {
-                add(j, l.geo.arm_j);
             }
         }
         let dot = |a: &Field<D>, b: &Field<D>| -> f64 { a.0.iter().zip(&b.0).map(|(p, q)| p.dot(q)).sum::<f64>() + a.1.iter().zip(&b.1).map(|(p, q)| p[0] * q[0] + p[1] * q[1] + p[2] * q[2]).sum::<f64>() };

@@ -214,6 +214,13 @@ impl<const D: usize> PairList<D> {
         (f, t)
     }
 
+    /// The slots grain g takes part in, in slot order: (slot, true if g is
+    /// the slot's partner rather than its i).
+    #[inline]
+    pub fn incident(&self, g: usize) -> impl Iterator<Item = (usize, bool)> + '_ {
+        self.incidence[self.offsets[g]..self.offsets[g + 1]].iter().map(|&c| ((c >> 1) as usize, c & 1 == 1))
+    }
+
     /// Contacts of grain g now (active slots), for the stability guard.
     pub fn active_count(&self, g: usize) -> usize {
         self.incidence[self.offsets[g]..self.offsets[g + 1]].iter().filter(|&&c| self.slots[(c >> 1) as usize].active).count()
