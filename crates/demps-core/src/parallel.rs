@@ -87,6 +87,16 @@ pub fn any_mut<T: Send>(s: &mut [T], f: impl Fn(usize, &mut T) -> bool + Sync + 
     }
 }
 
+/// [`any_mut`] over two slices of one length, item by item.
+pub fn any_mut2<A: Send, B: Send>(a: &mut [A], b: &mut [B], f: impl Fn(usize, &mut A, &mut B) -> bool + Sync + Send) -> bool {
+    assert_eq!(a.len(), b.len());
+    if a.len() < SEQUENTIAL_BELOW {
+        a.iter_mut().zip(b.iter_mut()).enumerate().fold(false, |any, (i, (x, y))| f(i, x, y) | any)
+    } else {
+        a.par_iter_mut().zip(b.par_iter_mut()).enumerate().with_min_len(256).map(|(i, (x, y))| f(i, x, y)).reduce(|| false, |p, q| p | q)
+    }
+}
+
 /// Exclusive prefix sum of `counts` into `offsets` (length n + 1).
 pub fn prefix_sum(counts: &[usize], offsets: &mut Vec<usize>) {
     offsets.clear();

@@ -59,14 +59,14 @@ use super::grains::Grains;
 use super::kinematics::{moment, spin_add, spin_cross, Spin};
 use super::material::PairLaw;
 use super::pairs::{PairList, Partner};
-use crate::parallel::any_mut;
+use crate::parallel::{any_mut, any_mut2};
 use crate::vector::Vector;
 
 /// γ = 1 − 1/√2 of the L-stable two-stage SDIRK scheme.
 pub const GAMMA: f64 = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
 
 /// Relative tolerance of the stage solves (preconditioned residual).
-const TOLERANCE: f64 = 1e-9;
+const TOLERANCE: f64 = 1e-7;
 /// Iterations of one stage solve before the run stops.
 pub const MAX_ITERATIONS: usize = 2000;
 /// Active-set rounds per stage, and re-solves of a step for new events.
@@ -456,33 +456,32 @@ impl<const D: usize> Implicit<D> {
     #[allow(clippy::too_many_arguments)]
     fn stage(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, which: usize, tau: f64, apply: bool, fixed: &[bool], spin_fixed: &[bool]) -> Result<(), NotConverged> {
         let extrapolate = if which == 1 { 0.0 } else { (1.0 - GAMMA) / GAMMA };
-        {
-            // Base relative velocity of each link at the stage.
-            let (bv, bw) = (&self.base_v, &self.base_w);
-            any_mut(&mut self.links, |_, l| {
-                l.ub = link_velocity(l.i, l, bv, bw);
-                false
-            });
-        }
         self.dq.0.clone_from(&self.hat.0);
         self.dq.1.clone_from(&self.hat.1);
+        self.ops.resize(self.links.len(), Op::default());
+        self.out.resize(self.links.len(), (Vector::zero(), [0.0; 3], [0.0; 3]));
         for round in 0..MAX_ROUNDS {
-            // Linearisation of every link that is on.
-            any_mut(&mut self.links, |_, l| {
+            // Linearisation of every link (with, first, its base relative
+            // velocity at the stage), and its compact record.
+            let (bv, bw) = (&self.base_v, &self.base_w);
+            any_mut2(&mut self.links, &mut self.ops, |_, l, op| {
+                if round == 0 {
+                    l.ub = link_velocity(l.i, l, bv, bw);
+                }
                 let d_hat = l.d1 * extrapolate;
                 let ub = l.ub;
                 linearise(l, which, tau, &d_hat, &ub);
+                *op = Op::of(l);
                 false
             });
-            self.ops.clear();
-            self.ops.extend(self.links.iter().map(Op::of));
-            self.on_links = self.links.iter().filter(|l| l.on && l.mode != Mode::Apart).count() as u64;
+            self.on_links = self.ops.iter().filter(|o| o.a_n != 0.0 || o.a_t != 0.0).count() as u64;
             if apply {
                 self.solve(g, pairs, tau, fixed, spin_fixed)?;
             }
-            // Forces from the solution, D of the stage, the active set.
-            let (dv, dw) = (&self.dq.0, &self.dq.1);
-            let changed = any_mut(&mut self.links, |_, l| {
+            // Forces from the solution, D of the stage, the active set; the
+            // forces' output for the rebuild of δq.
+            let (dv, dw, ops) = (&self.dq.0, &self.dq.1, &self.ops);
+            let changed = any_mut2(&mut self.links, &mut self.out, |k, l, o| {
                 let u = l.ub + link_velocity(l.i, l, dv, dw);
                 let d = l.d1 * extrapolate + u * tau;
                 l.u = u;
@@ -493,11 +492,14 @@ impl<const D: usize> Implicit<D> {
                 }
                 if l.mode == Mode::Apart {
                     l.f = Vector::zero();
+                    *o = (Vector::zero(), [0.0; 3], [0.0; 3]);
                     return false;
                 }
                 let ub = l.ub;
                 let f = l.f0 + apply_a(l, &(u - ub));
-                settle(l, which, &f, &d, tau, &u, &ub, round)
+                let changed = settle(l, which, &f, &d, tau, &u, &ub, round);
+                *o = ops[k].output(&l.f);
+                changed
             });
             // δq rebuilt from the forces (momentum to round-off).
             if apply {
@@ -530,17 +532,6 @@ impl<const D: usize> Implicit<D> {
         any_mut(&mut self.out, body);
     }
 
-    /// `out` from the links' forces `f`.
-    fn pass_forces(&mut self) {
-        let links = &self.links;
-        self.out.resize(links.len(), (Vector::zero(), [0.0; 3], [0.0; 3]));
-        let ops = &self.ops;
-        any_mut(&mut self.out, |k, o| {
-            *o = ops[k].output(&links[k].f);
-            false
-        });
-    }
-
     /// Σ of `out` over grain i's links: (force, torque) on i.
     #[inline]
     fn gather(out: &[(Vector<D>, Spin, Spin)], pairs: &PairList<D>, i: usize) -> (Vector<D>, Spin) {
@@ -559,8 +550,8 @@ impl<const D: usize> Implicit<D> {
     }
 
     /// δq = δq̂ + τ M⁻¹ Σ (−Gᵀ f) from the links' forces.
+    /// `out` must hold the links' forces (the settle pass writes them).
     fn rebuild_dq(&mut self, g: &Grains<D>, pairs: &PairList<D>, tau: f64, fixed: &[bool], spin_fixed: &[bool]) {
-        self.pass_forces();
         let (hat, out) = (&self.hat, &self.out);
         per_grain(&mut self.dq, |i, v, w| {
             let (f, t) = Self::gather(out, pairs, i);
