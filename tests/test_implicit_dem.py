@@ -74,3 +74,31 @@ def test_an_unknown_integrator_is_refused_with_file_field_and_value(tmp_path):
         load_case(path)
     msg = str(e.value)
     assert "bad.toml" in msg and "dem.integrator" in msg and "backward" in msg
+
+
+def _dry_lump_drop(tmp_path, name, **dem):
+    """cases/dem_lump_drop.toml (dry DEM, the paper's lump onto a floor) with
+    [dem] and time.dt replaced; returns its last diagnostics row and the
+    number of broken bonds."""
+    case = load_case("cases/dem_lump_drop.toml")
+    dt = dem.pop("dt", case.time.dt)
+    case = dataclasses.replace(case, time=dataclasses.replace(case.time, dt=dt),
+                               dem=dataclasses.replace(case.dem, **dem))
+    out = tmp_path / name
+    run(open_simulation(case), out_dir=out, progress=False, quiet=True)
+    diag = np.genfromtxt(out / "diagnostics.csv", delimiter=",", names=True)
+    broken = len(np.atleast_1d(np.genfromtxt(out / "broken_bonds.csv", delimiter=",", names=True)))
+    return diag[-1], broken
+
+
+def test_the_dry_dem_with_one_implicit_step_reproduces_the_explicit_impact(tmp_path):
+    """The dry lump drop (a 1.8 m/s impact that compresses contacts by a
+    third of d and breaks 10 bonds): 100 explicit sub-steps of 5e-7 s
+    against one implicit step of 1e-4 s (200 times longer). Measured: 10
+    and 10 bonds; kinetic energy at 0.3 s 0.3690 and 0.3683 J/m. At 2.5e-4
+    s the implicit run breaks 13 (docs/validation.md)."""
+    a, broken_a = _dry_lump_drop(tmp_path, "explicit")
+    b, broken_b = _dry_lump_drop(tmp_path, "implicit", dt=1e-4, integrator="implicit", substeps=1)
+    assert broken_a == 10 and broken_b == broken_a
+    assert abs(b["kinetic_energy"] - a["kinetic_energy"]) < 0.01 * a["kinetic_energy"]
+    assert abs(b["max_speed"] - a["max_speed"]) < 0.01 * a["max_speed"]

@@ -217,7 +217,20 @@ impl<const D: usize> Dem<D> {
     }
 
     fn rebuild(&mut self) {
-        self.pairs.build(&self.grains, &self.walls, &self.planes, &self.laws, self.params.skin, &self.contacts);
+        self.rebuild_with(self.params.skin);
+    }
+
+    fn rebuild_with(&mut self, skin: f64) {
+        self.pairs.build(&self.grains, &self.walls, &self.planes, &self.laws, skin, &self.contacts);
+    }
+
+    /// The skin of an implicit (sub-)step of length `h`: its contacts are
+    /// found once, at its start, so the skin must cover what two grains can
+    /// close in the step, 2 |v|max h (twice over, for the acceleration).
+    fn implicit_skin(&self, h: f64) -> f64 {
+        let g = &self.grains;
+        let vmax = (0..g.len()).filter(|&i| g.mass[i].is_finite()).map(|i| g.vel[i].norm() + g.spin[i].iter().map(|w| w.abs()).sum::<f64>() * g.radius[i]).fold(0.0, f64::max);
+        self.params.skin.max(4.0 * vmax * h)
     }
 
     /// Bond every cohesive pair of grains closer than (1 + tolerance) times
@@ -268,17 +281,19 @@ impl<const D: usize> Dem<D> {
         let n_sub = self.params.substeps;
         let sub = dt / n_sub as f64;
         let mut stats = DemStats::default();
-        let half_skin2 = (0.5 * self.params.skin).powi(2);
+        let implicit = self.params.integrator == Integrator::Implicit;
+        let skin = if implicit { self.implicit_skin(sub) } else { self.params.skin };
+        let half_skin2 = (0.5 * skin).powi(2);
         let t0 = self.time;
         // The list at the current positions (the caller may have moved the
         // grains since the last step, as the MPS step does).
-        self.rebuild();
+        self.rebuild_with(skin);
         for k in 1..=n_sub {
             // The end of this sub-step: a bond that breaks in it is logged
             // then, so every break of an outer step is later than its start
             // (a resumed run's output keeps the breaks up to its checkpoint).
             let t_k = if k == n_sub { t0 + dt } else { self.time + sub };
-            let moved_too_far = if self.params.integrator == Integrator::Implicit {
+            let moved_too_far = if implicit {
                 let far = self.implicit_substep(sub, half_skin2, (k, n_sub), carried, dt)?;
                 self.log_breaks(&mut stats, t_k);
                 stats.contact_updates += self.implicit.link_updates;
@@ -300,7 +315,7 @@ impl<const D: usize> Dem<D> {
                 // make the candidate grid as large as its flight: stop first.
                 self.check_state(self.step_count + 1)?;
                 self.pairs.flush(&mut self.contacts);
-                self.rebuild();
+                self.rebuild_with(skin);
                 stats.rebuilds += 1;
             }
         }
