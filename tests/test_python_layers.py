@@ -26,7 +26,8 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     # core_keys: the core's key table, generated (demps.reference), imports nothing
     ("base", ("demps._version", "demps.native", "demps.progress", "demps.core_keys",
               "demps.shipped")),
-    ("declarations", ("demps.frameworks", "demps.params", "demps.case", "demps.geometry",
+    ("declarations", ("demps.frameworks", "demps.params", "demps.shapes", "demps.case",
+                      "demps.geometry",
                       "demps.reference")),
     ("measures", ("demps.solid_metrics",)),
     ("storage", ("demps.rundir", "demps.output", "demps.checkpoint")),

@@ -36,13 +36,14 @@ from . import core_keys
 from . import frameworks as F
 from . import geometry as G
 from . import params as P
+from . import shapes as S
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["CaseError", "round_down", "Case", "Material", "Tank", "Block", "TimeSettings",
+__all__ = ["CaseError", "round_down", "Case", "Material", "Tank", "Block", "Shape", "TimeSettings",
            "OutputSettings", "Probe", "load_case"]
 
 _MISSING = object()
@@ -164,6 +165,39 @@ class Lump:
         return tuple([(self.side - 0.5) * a] * 3)
 
 
+@dataclass(frozen=True, eq=False)
+class Shape:
+    """One [[geometry.shape]] entry, resolved: `region` is where it is
+    (`demps.shapes`, transform and level applied), `keys` the resolved
+    keys as a case file gives them (what `Case.resolved` writes back)."""
+
+    type: str
+    #: None for a wall shape
+    material: str | None
+    region: S.Region
+    keys: dict
+    velocity: tuple[float, ...]
+    #: the angular velocity: (omega,) in 2D, (wx, wy, wz) in 3D
+    spin: tuple[float, ...]
+    gap: float = 0.0
+    packing: str = "square"
+    wall: bool = False
+    #: exact area/volume of the region (None: no closed form)
+    exact_volume: float | None = None
+
+    @property
+    def top(self) -> float:
+        """Highest point of the region on the last axis."""
+        return float(self.region.bounds()[1][-1])
+
+    def max_speed(self) -> float:
+        """|v| + |omega| times the largest distance of the region's box
+        corner from its centre: a bound of the initial particle speed."""
+        lo, hi = self.region.bounds()
+        reach = 0.5 * float(np.linalg.norm(hi - lo))
+        return math.hypot(*self.velocity) + math.hypot(*self.spin) * reach
+
+
 @dataclass(frozen=True)
 class Probe:
     """One [[probes]] entry, resolved. A pressure sensor has `position`
@@ -256,6 +290,10 @@ class Case:
     dem: DemSettings | None = None
     checkpoint: CheckpointSettings = CheckpointSettings()
     probes: tuple[Probe, ...] = ()
+    shapes: tuple[Shape, ...] = ()
+    #: the particle sites of every block, lump and shape after the shapes'
+    #: precedence (`geometry.lay_out`); None when the case has no shapes
+    layout: tuple | None = field(default=None, compare=False, repr=False)
 
     # -- construction --
     @classmethod
@@ -311,6 +349,28 @@ class Case:
             n_in *= (self.tank.max[a] - self.tank.min[a]) / self.l0
         return int(math.ceil(1.16 * n_in))
 
+    def shape_summary(self) -> list[dict]:
+        """Per [[geometry.shape]]: its particles, the volume its lattice
+        sites stand for (sites laid before any later shape removed some,
+        times the cell volume l0^dim, or sqrt(3)/2 l0^2 hexagonal) against
+        the shape's exact volume, and what later shapes removed (what
+        `demps run` prints and run.json keeps under "shapes")."""
+        if not self.shapes:
+            return []
+        first = len(self.blocks) + len(self.lumps)
+        out = []
+        for k, (s, sites) in enumerate(zip(self.shapes, self.layout[first:])):
+            row = {"shape": f"geometry.shape[{k}]", "type": s.type,
+                   "material": "wall" if s.wall else s.material,
+                   "particles": int(len(sites.positions)), "sites": int(sites.laid),
+                   "volume": sites.laid * S.cell_volume(s.packing, self.l0, self.dim),
+                   "exact_volume": s.exact_volume}
+            row["volume_error"] = (None if not s.exact_volume else
+                                   row["volume"] / s.exact_volume - 1.0)
+            row["removed_by"] = {_entry_name(self, j): n for j, n in sites.removed_by.items()}
+            out.append(row)
+        return out
+
     @property
     def material_names(self) -> list[str]:
         return list(self.materials)
@@ -334,6 +394,8 @@ class Case:
     def water_level(self) -> float:
         """Top of the highest liquid block (the still-water level)."""
         tops = [b.max[-1] for b in self.blocks if not self.is_solid(b.material)]
+        tops += [s.top for s in self.shapes if s.material is not None
+                 and not self.is_solid(s.material)]
         return max(tops, default=self.tank.min[-1])
 
     @property
@@ -342,6 +404,7 @@ class Case:
         floor = self.tank.min[-1]
         tops = [b.max[-1] for b in self.blocks]
         tops += [u.center[-1] + u.half_extent(self.l0)[-1] for u in self.lumps]
+        tops += [s.top for s in self.shapes if not s.wall]
         return max((t - floor for t in tops), default=0.0)
 
     @property
@@ -350,6 +413,7 @@ class Case:
         g = math.sqrt(sum(x * x for x in self.gravity))
         v0 = max((math.sqrt(sum(x * x for x in b.velocity)) for b in self.blocks + self.lumps),
                  default=0.0)
+        v0 = max([v0] + [s.max_speed() for s in self.shapes if not s.wall])
         return math.sqrt(v0 * v0 + 2.0 * g * self.fluid_height)
 
     @property
@@ -411,6 +475,8 @@ class Case:
                          for u in self.lumps],
             },
         }
+        if self.shapes:
+            out["geometry"]["shape"] = [dict(s.keys) for s in self.shapes]
         if self.probes:
             out["probes"] = [p.resolved() for p in self.probes]
         if self.dem is not None:
@@ -446,6 +512,35 @@ class Case:
         return {"particles.l0": self.l0, "physics.gravity": list(self.gravity)}[case_key]
 
 
+def _entry_name(case: Case, j: int) -> str:
+    """The case-file name of the j-th block, lump or shape (in that order)."""
+    nb, nl = len(case.blocks), len(case.lumps)
+    if j < nb:
+        return f"geometry.block[{j}]"
+    if j < nb + nl:
+        return f"geometry.lump[{j - nb}]"
+    return f"geometry.shape[{j - nb - nl}]"
+
+
+def shape_lines(summary: list[dict], dim: int) -> list[str]:
+    """`Case.shape_summary` as lines of text (the run's header, demps info)."""
+    unit = "m^2" if dim == 2 else "m^3"
+    out = []
+    for r in summary:
+        text = f"{r['shape']} {r['type']} ({r['material']}): {r['particles']} particles"
+        if r["material"] != "wall":
+            text += f", {r['sites']} sites = {r['volume']:.6g} {unit}"
+            if r["exact_volume"]:
+                text += (f" against {r['exact_volume']:.6g} {unit} exact "
+                         f"({100 * r['volume_error']:+.2f} %)")
+            else:
+                text += " (no exact volume: a cut cylinder or mesh)"
+        if r["removed_by"]:
+            text += "; " + ", ".join(f"{n} removed by {who}" for who, n in r["removed_by"].items())
+        out.append(text)
+    return out
+
+
 def load_case(path: str | Path) -> Case:
     """Read and validate a TOML case file.
 
@@ -469,7 +564,17 @@ def load_case(path: str | Path) -> Case:
 
 _TOP_LEVEL = ("case", "scheme", "particles", "physics", "time", "output", "checkpoint",
               "materials", "geometry", "probes", "dem")
-_GEOMETRY_KEYS = ("tank", "block", "lump")
+_GEOMETRY_KEYS = ("tank", "block", "lump", "shape")
+#: [[geometry.shape]]: the keys each type takes besides the general ones, and
+#: the ones it needs
+_SHAPE_KEYS = {"box": ("center", "size"), "disk": ("center", "diameter"),
+               "sphere": ("center", "diameter"),
+               "cylinder": ("center", "diameter", "length", "axis"),
+               "polygon": ("vertices",), "mesh": ("file", "scale"), "tank": ()}
+_SHAPE_NEEDS = {"box": ("center", "size"), "disk": ("center", "diameter"),
+                "sphere": ("center", "diameter"), "cylinder": ("center", "diameter", "length"),
+                "polygon": ("vertices",), "mesh": ("file",), "tank": ()}
+_SHAPE_DIM = {"disk": 2, "polygon": 2, "sphere": 3, "cylinder": 3, "mesh": 3}
 _CONTACT_KEYS = ("normal_stiffness", "shear_stiffness", "normal_damping", "shear_damping",
                  "friction", "cohesion", "break_strain", "no_tension")
 
@@ -529,6 +634,15 @@ class _Loader:
                                  + _did_you_mean(v, p.choices))
             return v
         if p.type == "vector":
+            return self.vector(p, v, key)
+        if p.type == "list[vector]":
+            if not isinstance(v, list) or not all(isinstance(x, list) for x in v):
+                raise self.error(key, v, f"must be a list of points, each a list of {self.dim} "
+                                         f"numbers ({_unit(p)})")
+            return tuple(self.vector(p, x, f"{key}[{i}]") for i, x in enumerate(v))
+        if p.type == "spin":
+            if self.dim == 2:
+                return (self.number(p, v, key),)
             return self.vector(p, v, key)
         if p.type == "list[str]":
             if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
@@ -629,9 +743,10 @@ class _Loader:
         tank = self.tank(geometry, l0, scheme)
         blocks = self.blocks(geometry, l0, tank, materials)
         lumps = self.lumps(geometry, l0, tank, materials, blocks)
-        if not blocks and not lumps:
+        shapes = self.shapes(geometry, tank, materials)
+        if not blocks and not lumps and not any(not s.wall for s in shapes):
             raise self.error("geometry.block", problem="add at least one [[geometry.block]]"
-                             " or [[geometry.lump]]")
+                             ", [[geometry.lump]] or [[geometry.shape]]")
         dem_raw = self.table(d, "dem", "dem", False)
         spec = F.get(framework)
         if dem_raw and not spec.uses_dem:
@@ -639,7 +754,7 @@ class _Loader:
             raise self.error("dem", dem_raw, f'applies to case.framework = {allowed} '
                              f'only (case.framework = "{framework}")')
         if not spec.dry:
-            materials = self.phases(spec, materials, blocks, lumps)
+            materials = self.phases(spec, materials, blocks, lumps, shapes)
         dem = self.dem(dem_raw, materials, blocks, lumps) if spec.uses_dem else None
         if tank.surface_walls and spec.uses_dem:
             raise self.error("geometry.tank.walls", tank.walls,
@@ -650,7 +765,10 @@ class _Loader:
         case = Case(source=self.source, name=name, dim=self.dim, description=description,
                     scheme=scheme, l0=l0, gravity=gravity, time=time, output=output,
                     materials=materials, tank=tank, blocks=blocks, framework=framework,
-                    lumps=lumps, dem=dem, checkpoint=checkpoint, probes=probes)
+                    lumps=lumps, dem=dem, checkpoint=checkpoint, probes=probes,
+                    shapes=shapes)
+        if shapes:
+            case = replace(case, layout=tuple(self.lay_out(case)))
         self.size(case)
         if not spec.dry:
             self.courant(case)
@@ -705,10 +823,12 @@ class _Loader:
                              f"{MAX_STEPS:.0e} per run")
 
     def phases(self, spec: F.Framework, materials: dict[str, Material], blocks,
-               lumps) -> dict[str, Material]:
+               lumps, shapes=()) -> dict[str, Material]:
         """Check which shapes are liquid and solid; resolve solid viscosities."""
         used = [(f"geometry.block[{i}]", b.material) for i, b in enumerate(blocks)]
         used += [(f"geometry.lump[{i}]", u.material) for i, u in enumerate(lumps)]
+        used += [(f"geometry.shape[{i}]", u.material) for i, u in enumerate(shapes)
+                 if u.material is not None]
         solid = [(k, m) for k, m in used if materials[m].phase == "solid"]
         if not spec.solid_phase and solid:
             key, m = solid[0]
@@ -737,6 +857,156 @@ class _Loader:
                            bond_tolerance=v["bond_tolerance"],
                            wall_contacts=v["wall_contacts"], wall_material=wall,
                            max_overlap=v["max_overlap"])
+
+    def shapes(self, geometry: dict, tank: Tank,
+               materials: dict[str, Material]) -> tuple[Shape, ...]:
+        """[[geometry.shape]]: each type's keys, its dimension, its region
+        (`demps.shapes`) with transform and level, a mesh read and checked."""
+        raw = geometry.get("shape", [])
+        if not isinstance(raw, list) or not all(isinstance(b, dict) for b in raw):
+            raise self.error("geometry.shape", raw,
+                             "must be an array of tables: write [[geometry.shape]]")
+        general = {p.name for p in P.params_in("geometry.shape")} - {
+            k for ks in _SHAPE_KEYS.values() for k in ks}
+        out = []
+        for i, b in enumerate(raw):
+            key = f"geometry.shape[{i}]"
+            v = self.section(b, "geometry.shape", key)
+            kind = v["type"]
+            own = _SHAPE_KEYS[kind]
+            for k in b:
+                if k not in general and k not in own:
+                    users = [t for t, ks in _SHAPE_KEYS.items() if k in ks]
+                    raise self.error(f"{key}.{k}", b[k], f"applies to type = "
+                                     f"{' or '.join(fmt_value(t) for t in users)} only "
+                                     f"({key}.type = \"{kind}\")")
+            for k in _SHAPE_NEEDS[kind]:
+                if k not in v:
+                    raise self.error(f"{key}.{k}", problem=f'required for type = "{kind}"')
+            need_dim = _SHAPE_DIM.get(kind)
+            if need_dim is not None and need_dim != self.dim:
+                alt = {"disk": "sphere or cylinder", "polygon": "mesh", "sphere": "disk",
+                       "cylinder": "disk", "mesh": "polygon"}[kind]
+                raise self.error(f"{key}.type", kind, f"is {need_dim}D (case.dim = {self.dim}); "
+                                                      f"use {alt}")
+            if "rotation_axis" in b and self.dim == 2:
+                raise self.error(f"{key}.rotation_axis", b["rotation_axis"],
+                                 "is 3D only: a 2D rotation is about the normal of the plane")
+            wall = v["wall"]
+            if wall and "material" in v:
+                raise self.error(f"{key}.material", v["material"],
+                                 "a wall shape has no material (its particles take the first "
+                                 "material's density, as the tank's walls)")
+            if not wall:
+                if "material" not in v:
+                    raise self.error(f"{key}.material", problem="required unless wall = true")
+                self.known_material(f"{key}.material", v["material"], materials)
+            moved = [k for k in ("rotation", "translate") if k in v and any(
+                np.atleast_1d(v[k]))]
+            if kind == "tank" and moved:
+                raise self.error(f"{key}.{moved[0]}", _plain(v[moved[0]]),
+                                 'type = "tank" is the tank interior: it cannot be moved')
+            if v["packing"] == "hexagonal" and self.dim != 2:
+                raise self.error(f"{key}.packing", "hexagonal", "hexagonal packing is 2D")
+            region, pivot, resolved = self.shape_region(key, kind, v, tank)
+            zero = tuple([0.0] * self.dim)
+            rot = v["rotation"]
+            if rot != 0.0:
+                axis = None
+                if self.dim == 3:
+                    axis = v.get("rotation_axis", (0.0, 0.0, 1.0))
+                    if not any(axis):
+                        raise self.error(f"{key}.rotation_axis", list(axis), "must not be zero")
+                region = S.Placed(region, S.rotation_matrix(rot, axis), np.asarray(pivot),
+                                  np.asarray(v.get("translate", zero)))
+            elif any(v.get("translate", zero)):
+                region = S.Placed(region, np.eye(self.dim), np.asarray(pivot),
+                                  np.asarray(v["translate"]))
+            exact = region.volume()
+            if "level" in v:
+                level = v["level"]
+                lo, hi = region.bounds()
+                if level <= lo[-1]:
+                    raise self.error(f"{key}.level", level,
+                                     f"lies at or below the shape's lowest point "
+                                     f"({_g(lo[-1])} m): nothing would be left")
+                if level < hi[-1]:
+                    exact = region.cut_volume(level)
+                    region = S.Below(region, level)
+            spin = v.get("spin", (0.0,) if self.dim == 2 else zero)
+            keys = {**{k: _plain(x) for k, x in v.items() if k in general or k in own},
+                    **resolved}
+            if self.dim == 2 and "spin" in keys:
+                keys["spin"] = keys["spin"][0]  # a 2D spin is a number
+            out.append(Shape(type=kind, material=v.get("material"), region=region, keys=keys,
+                             velocity=v.get("velocity", zero), spin=spin, gap=v["gap"],
+                             packing=v["packing"], wall=wall, exact_volume=exact))
+        return tuple(out)
+
+    def shape_region(self, key: str, kind: str, v: dict,
+                     tank: Tank) -> tuple[S.Region, np.ndarray, dict]:
+        """The region of one shape before its transform, its pivot, and the
+        keys whose resolved value differs from what was given (a mesh's
+        file, made absolute)."""
+        if kind == "tank":
+            lo, hi = np.asarray(tank.min), np.asarray(tank.max)
+            return S.Box(tuple(0.5 * (lo + hi)), tuple(hi - lo)), 0.5 * (lo + hi), {}
+        if kind == "box":
+            return S.Box(v["center"], v["size"]), np.asarray(v["center"]), {}
+        if kind in ("disk", "sphere"):
+            return S.Ball(v["center"], v["diameter"]), np.asarray(v["center"]), {}
+        if kind == "cylinder":
+            axis = v.get("axis", (0.0, 0.0, 1.0))
+            if not any(axis):
+                raise self.error(f"{key}.axis", list(axis), "must not be zero")
+            return (S.Cylinder(v["center"], v["diameter"], v["length"], axis),
+                    np.asarray(v["center"]), {})
+        if kind == "polygon":
+            problem = S.polygon_problem(np.asarray(v["vertices"]))
+            if problem is not None:
+                raise self.error(f"{key}.vertices", [list(x) for x in v["vertices"]],
+                                 f"the polygon {problem}")
+            poly = S.Polygon(v["vertices"])
+            return poly, poly.centroid(), {}
+        # a mesh
+        path = Path(v["file"])
+        if not path.is_absolute():
+            base = Path(self.source).parent if not self.source.startswith("<") else Path(".")
+            path = (base / path).resolve()
+        if not path.is_file():
+            raise self.error(f"{key}.file", v["file"], f"no such file ({path})")
+        try:
+            mesh = S.load_mesh(str(path), v["scale"])
+        except ImportError as e:
+            raise self.error(f"{key}.file", v["file"], str(e)) from None
+        except S.MeshError as e:
+            raise self.error(f"{key}.file", v["file"], f"the mesh {e}") from None
+        region = S.Mesh(mesh)
+        return region, region.centroid(), {"file": str(path)}
+
+    def lay_out(self, case: Case) -> list:
+        """The sites of every block, lump and shape (`geometry.lay_out`);
+        a shape that reaches outside the tank interior (walls excepted) or
+        is left without a particle is refused."""
+        sites = G.lay_out(case)
+        first = len(case.blocks) + len(case.lumps)
+        for k, (shape, got) in enumerate(zip(case.shapes, sites[first:])):
+            key = f"geometry.shape[{k}]"
+            if got.outside is not None:
+                raise self.error(key, _plain_shape(shape), f"reaches outside the tank interior "
+                                 f"{fmt_value(list(case.tank.min))}..{fmt_value(list(case.tank.max))}"
+                                 f" along axis {got.outside} (only a wall shape may: it is cut "
+                                 f"to the interior)")
+            if got.laid == 0:
+                raise self.error(key, _plain_shape(shape), f"holds no lattice site: smaller "
+                                 f"than particles.l0 = {case.l0!r} or outside the tank")
+        for j, got in enumerate(sites):
+            if got.laid and not len(got.positions):
+                who = ", ".join(_entry_name(case, w) for w in got.removed_by)
+                raise self.error(_entry_name(case, j), problem=f"every particle of it is "
+                                 f"removed by {who}, which comes later in the file and wins; "
+                                 f"put it after them, or remove it")
+        return sites
 
     def lumps(self, geometry: dict, l0: float, tank: Tank, materials: dict[str, Material],
               blocks: tuple[Block, ...] = ()) -> tuple[Lump, ...]:
@@ -992,6 +1262,19 @@ class _Loader:
 
 
 # --- helpers ---------------------------------------------------------------------
+
+def _plain(v: Any) -> Any:
+    """A resolved value as a case file writes it (tuples as lists)."""
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
+def _plain_shape(shape: Shape) -> dict:
+    """A short form of a shape for a message: its type and where it is."""
+    k = shape.keys
+    return {n: k[n] for n in ("type", "center", "size", "diameter", "file", "level") if n in k}
+
 
 def _tname(v: Any) -> str:
     if isinstance(v, bool):

@@ -34,20 +34,35 @@ Conventions:
   id in the output.
 * Wall and dummy particles take the density and viscosity of the first
   material of the case file (their density only enters pair averages).
+* Shapes ([[geometry.shape]], `demps.shapes`) are cut from the tank's
+  lattice (sites at tank.min + (i + 1/2) l0, or its hexagonal rows): the
+  sites inside the shape or on its surface. A shape wins over every block,
+  lump and shape before it: their particles inside it, or closer than its
+  gap to it, are removed (`lay_out`). A shape's particles start with the
+  rigid velocity v + omega x (r - c), c the centroid of its particles. A
+  wall shape's sites within wall_layers l0 of its surface are wall
+  particles, the next dummy_layers l0 dummy ones, deeper sites stay empty;
+  its particles take shape number -1, as the tank's. With no shape in the
+  case, none of this runs: the particles are those of blocks and lumps
+  alone, bit for bit.
+* Particle order with shapes: the blocks', the lumps', the shapes' (each
+  in case-file order, after removals), then the tank's.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
+
+from . import shapes as S
 
 __all__ = ["KIND_FLUID", "KIND_WALL", "KIND_DUMMY", "KIND_LOST", "KIND_SOLID", "KIND_NAMES",
            "Particles",
            "lattice_counts", "lattice", "block_positions", "hexagonal_block_positions",
            "hexagon_positions", "fcc_ball_positions", "lump_positions", "tank_particles",
-           "tank_planes", "build_particles"]
+           "tank_planes", "Sites", "lay_out", "rigid_velocities", "build_particles"]
 
 KIND_FLUID, KIND_WALL, KIND_DUMMY = 0, 1, 2
 #: set by the core for spray that left an open tank above its walls
@@ -188,8 +203,90 @@ def tank_planes(lo: Sequence[float], hi: Sequence[float],
     return np.ascontiguousarray(points), np.ascontiguousarray(normals)
 
 
+@dataclass
+class Sites:
+    """The particle sites of one block, lump or shape after the shapes' precedence."""
+
+    positions: np.ndarray
+    #: wall shapes: KIND_WALL or KIND_DUMMY per site; None otherwise
+    kind: np.ndarray | None = None
+    #: sites laid before later shapes removed any (a wall shape: before it
+    #: was hollowed), what the discretised volume counts
+    laid: int = 0
+    #: index (blocks, lumps, shapes in order) of each later shape that removed
+    #: sites of this one -> how many
+    removed_by: dict[int, int] = field(default_factory=dict)
+    #: an axis along which the shape's sites left the tank interior (None: none)
+    outside: int | None = None
+
+
+def lay_out(case) -> list[Sites]:
+    """The sites of every block, lump and shape of `case`, in that order,
+    each shape removing the earlier ones' sites inside it or within its gap."""
+    l0, t = case.l0, case.tank
+    out = [Sites(block_positions(b.min, b.max, l0) if b.packing == "square"
+                 else hexagonal_block_positions(b.min, b.max, l0)) for b in case.blocks]
+    out += [Sites(lump_positions(u.center, u.side, u.spacing * l0)) for u in case.lumps]
+    for s in out:
+        s.laid = len(s.positions)
+    lo, hi = np.asarray(t.min, dtype=np.float64), np.asarray(t.max, dtype=np.float64)
+    tol = S.ON_SURFACE * l0
+    for shape in case.shapes:
+        p = S.lattice_sites(shape.region, t.min, l0, shape.packing)
+        sites = Sites(p, laid=len(p))
+        beyond = (p < lo - tol) | (p > hi + tol)
+        if beyond.any():
+            if not shape.wall:
+                sites.outside = int(np.flatnonzero(beyond.any(axis=0))[0])
+            p = p[~beyond.any(axis=1)]
+            sites.positions = p
+        if shape.wall:
+            depth = -shape.region.signed_distance(p)
+            keep = depth < (t.wall_layers + t.dummy_layers) * l0 - tol
+            sites.positions = p[keep]
+            sites.kind = np.where(depth[keep] < t.wall_layers * l0 - tol, KIND_WALL,
+                                  KIND_DUMMY).astype(np.uint8)
+        _remove_inside(out, shape, len(out), l0)
+        out.append(sites)
+    return out
+
+
+def _remove_inside(earlier: list[Sites], shape, index: int, l0: float) -> None:
+    """Drop the sites of `earlier` inside `shape` or within its gap."""
+    reach = shape.gap * l0 + S.ON_SURFACE * l0
+    lo, hi = shape.region.bounds()
+    for s in earlier:
+        p = s.positions
+        if not len(p):
+            continue
+        near = np.flatnonzero(np.all((p >= lo - reach) & (p <= hi + reach), axis=1))
+        hit = near[shape.region.inside(p[near], reach)] if len(near) else near
+        if len(hit):
+            keep = np.ones(len(p), dtype=bool)
+            keep[hit] = False
+            s.positions = p[keep]
+            if s.kind is not None:
+                s.kind = s.kind[keep]
+            s.removed_by[index] = s.removed_by.get(index, 0) + len(hit)
+
+
+def rigid_velocities(p: np.ndarray, velocity: Sequence[float],
+                     spin: Sequence[float]) -> np.ndarray:
+    """v + omega x (r - c) for the points p (N, dim), c their centroid;
+    2D: omega x r = omega (-r_y, r_x)."""
+    v = np.broadcast_to(np.asarray(velocity, dtype=np.float64), p.shape).copy()
+    if not any(spin) or not len(p):
+        return v
+    r = p - p.mean(axis=0)
+    if p.shape[1] == 2:
+        return v + spin[0] * np.stack([-r[:, 1], r[:, 0]], axis=1)
+    return v + np.cross(np.asarray(spin, dtype=np.float64), r)
+
+
 def build_particles(case) -> Particles:
     """All particles of a `demps.case.Case`."""
+    if getattr(case, "shapes", ()):
+        return _build_with_shapes(case)
     names = list(case.materials)
     dens = np.array([case.materials[m].density for m in names], dtype=np.float64)
     # DEM grains need no viscosity (the case loader checks fluid ones have it).
@@ -222,6 +319,60 @@ def build_particles(case) -> Particles:
     diam.append(np.full(len(p), l0))
     shape.append(np.full(len(p), -1, dtype=np.int32))
 
+    material = np.concatenate(mat)
+    return Particles(
+        positions=np.ascontiguousarray(np.concatenate(pos)),
+        velocities=np.ascontiguousarray(np.concatenate(vel)),
+        kind=np.concatenate(kind),
+        material=material,
+        density=dens[material],
+        viscosity=visc[material],
+        diameter=np.concatenate(diam),
+        shape=np.concatenate(shape),
+    )
+
+
+def _build_with_shapes(case) -> Particles:
+    """`build_particles` for a case with [[geometry.shape]]: the sites of
+    `case.layout` (`lay_out`), then the tank's."""
+    names = list(case.materials)
+    dens = np.array([case.materials[m].density for m in names], dtype=np.float64)
+    visc = np.array([case.materials[m].viscosity or 0.0 for m in names], dtype=np.float64)
+    l0 = case.l0
+    layout = case.layout if case.layout is not None else lay_out(case)
+    entries = [*case.blocks, *case.lumps, *case.shapes]
+    pos, vel, kind, mat, diam, shape = [], [], [], [], [], []
+    nb = len(case.blocks)
+    for s, (e, sites) in enumerate(zip(entries, layout)):
+        p = sites.positions
+        wall = getattr(e, "wall", False)
+        pos.append(p)
+        if hasattr(e, "spin"):
+            vel.append(rigid_velocities(p, e.velocity, e.spin))
+        else:
+            vel.append(np.broadcast_to(np.asarray(e.velocity, dtype=np.float64), p.shape))
+        if wall:
+            kind.append(sites.kind)
+            mat.append(np.zeros(len(p), dtype=np.int32))
+            shape.append(np.full(len(p), -1, dtype=np.int32))
+        else:
+            k = KIND_SOLID if case.has_solids and case.is_solid(e.material) else KIND_FLUID
+            kind.append(np.full(len(p), k, dtype=np.uint8))
+            mat.append(np.full(len(p), names.index(e.material), dtype=np.int32))
+            shape.append(np.full(len(p), s, dtype=np.int32))
+        a = e.spacing * l0 if nb <= s < nb + len(case.lumps) else l0
+        diam.append(np.full(len(p), a))
+    t = case.tank
+    if t.surface_walls:
+        p, k = np.zeros((0, case.dim)), np.zeros(0, dtype=np.uint8)
+    else:
+        p, k = tank_particles(t.min, t.max, l0, t.wall_layers, t.dummy_layers, t.open_top)
+    pos.append(p)
+    vel.append(np.zeros_like(p))
+    kind.append(k)
+    mat.append(np.zeros(len(p), dtype=np.int32))
+    diam.append(np.full(len(p), l0))
+    shape.append(np.full(len(p), -1, dtype=np.int32))
     material = np.concatenate(mat)
     return Particles(
         positions=np.ascontiguousarray(np.concatenate(pos)),

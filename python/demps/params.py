@@ -17,8 +17,8 @@ knows (unit, range, doc, equation) and takes the rest from there.
 Sections are named like their TOML headers. Two are not plain tables:
 
 * ``materials.<name>``: one table per material, any name (``[materials.water]``);
-* ``geometry.block``, ``geometry.lump``, ``probes``: arrays of tables
-  (``[[geometry.block]]``).
+* ``geometry.block``, ``geometry.lump``, ``geometry.shape``, ``probes``: arrays
+  of tables (``[[geometry.block]]``).
 """
 
 from __future__ import annotations
@@ -107,7 +107,8 @@ class Param:
     """One case-file key.
 
     type is one of: "float", "int", "bool", "str", "vector" (list of `dim`
-    floats), "list[str]". `range` bounds numbers (each component of a
+    floats), "list[str]", "list[vector]" (a list of vectors), "spin" (an
+    angular velocity: a number in 2D, a vector in 3D). `range` bounds numbers (each component of a
     vector); `choices` lists the allowed values of a str/int (or of each item
     of a list[str]). `equation` cites what the value enters (docs/physics.md).
     """
@@ -214,6 +215,17 @@ SECTIONS: dict[str, Section] = {
                 "Close-packed lumps of one material: a 2D hexagon in hexagonal packing, as "
                 "the paper's mud lump, or a 3D ball in face-centred cubic packing "
                 "(repeat [[geometry.lump]])."),
+        Section("geometry.shape", "array_of_tables", False,
+                "Shapes filled with particles of one material, or with wall particles: box, "
+                "disk (2D), sphere (3D), cylinder (3D), polygon (2D), a closed triangle mesh "
+                "(STL or OBJ, 3D), or the tank interior, each placed by a rotation and a "
+                "translation and cut at a level if asked. The case's lattice (the tank's) is "
+                "laid over the shape and kept where a site lies inside; sizes need not be "
+                "whole numbers of l0. Precedence: a shape wins over every block, lump and "
+                "shape before it in the file: their particles inside it, or within its gap, "
+                "are removed (water up to a level around a body: the water's shape first, "
+                "then the body's). `demps run` and `demps info` state each shape's particle "
+                "volume against its exact one (repeat [[geometry.shape]])."),
         Section("probes", "array_of_tables", False,
                 "Sensors read after every step into probes.csv (a time column, then one "
                 "column per probe, named by the probe): pressure sensors and wave gauges "
@@ -242,6 +254,9 @@ SOLID_VISCOSITY = 1.0e-6
 #: rho l0^dim) of an MPS particle and the lump's number density matches n0
 #: (hexagonal: (2/sqrt 3)^(1/2) = 1.0746; fcc: 2^(1/6) = 1.1225).
 LUMP_SPACING = {2: (2.0 / 3.0 ** 0.5) ** 0.5, 3: 2.0 ** (1.0 / 6.0)}
+
+#: Values of a [[geometry.shape]] `type`.
+SHAPE_TYPES = ("box", "disk", "sphere", "cylinder", "polygon", "mesh", "tank")
 
 #: Values of a probe's `kind` and of a pressure probe's `reading`.
 PROBE_KINDS = ("pressure", "gauge")
@@ -487,6 +502,68 @@ PARAMS: list[Param] = [
               "the number density of the lump within 1 % of n0."),
     Param("geometry.lump", "velocity", "vector", "m/s", Derived("zero"),
           doc="Initial velocity of the lump."),
+    # [[geometry.shape]]
+    Param("geometry.shape", "type", "str", None, REQUIRED, choices=SHAPE_TYPES,
+          doc="box (center, size), disk (2D: center, diameter), sphere (3D: center, "
+              "diameter), cylinder (3D: center, diameter, length, axis), polygon (2D: "
+              "vertices), mesh (3D: file, scale), tank (the tank interior, for a fill up to "
+              "a level)."),
+    Param("geometry.shape", "material", "str", None,
+          Derived("required unless wall = true"),
+          doc="Name of a [materials.<name>] table: a liquid, or in the solid frameworks a "
+              "solid (a rigid body, DEM grains), as for a block."),
+    Param("geometry.shape", "wall", "bool", None, False,
+          doc="Fill the shape with fixed wall particles instead (an obstacle, a sloped bed): "
+              "sites within geometry.tank.wall_layers l0 of its surface are wall particles, "
+              "those up to dummy_layers l0 deeper dummy particles, deeper sites are left "
+              "empty. Sites outside the tank interior are dropped. No material."),
+    Param("geometry.shape", "center", "vector", "m",
+          Derived("required for box, disk, sphere, cylinder"),
+          doc="Centre of the box, disk, sphere or cylinder (before the transform); also the "
+              "pivot of its rotation."),
+    Param("geometry.shape", "size", "vector", "m", Derived("required for box"),
+          range=POSITIVE, doc="Box: its side lengths along the axes (before the rotation)."),
+    Param("geometry.shape", "diameter", "float", "m",
+          Derived("required for disk, sphere, cylinder"), range=POSITIVE,
+          doc="Disk, sphere, cylinder: the diameter D (D = 20 l0 holds its area within 1 % "
+              "of pi D^2/4; docs/validation.md)."),
+    Param("geometry.shape", "length", "float", "m", Derived("required for cylinder"),
+          range=POSITIVE, doc="Cylinder: its length along its axis."),
+    Param("geometry.shape", "axis", "vector", None, Derived("[0, 0, 1]"),
+          doc="Cylinder: the direction of its axis (any length but zero)."),
+    Param("geometry.shape", "vertices", "list[vector]", "m", Derived("required for polygon"),
+          doc="Polygon: its corners in order (either sense), at least 3; the edges may not "
+              "cross."),
+    Param("geometry.shape", "file", "str", None, Derived("required for mesh"),
+          doc="Mesh: an STL or OBJ file of one closed (watertight) triangle surface, "
+              "relative to the case file's folder. Needs the trimesh package: "
+              "pip install 'demps[mesh]'."),
+    Param("geometry.shape", "scale", "float", None, 1.0, range=POSITIVE,
+          doc="Mesh: factor from the file's units to metres."),
+    Param("geometry.shape", "rotation", "float", "deg", 0.0,
+          doc="Rotation of the shape about its pivot, counter-clockwise in 2D, right-handed "
+              "about rotation_axis in 3D. Pivot: the centre; a polygon's area centroid; a "
+              "mesh's volume centroid."),
+    Param("geometry.shape", "rotation_axis", "vector", None, Derived("[0, 0, 1]"),
+          doc="3D: the axis of the rotation (any length but zero)."),
+    Param("geometry.shape", "translate", "vector", "m", Derived("zero"),
+          doc="Translation applied after the rotation."),
+    Param("geometry.shape", "level", "float", "m", Derived("none: the whole shape"),
+          doc="Keep only the part of the shape at or below this height (last axis): "
+              "type = \"tank\" with a level is water up to that level."),
+    Param("geometry.shape", "gap", "float", "l0", 0.0, range=NON_NEGATIVE,
+          doc="Particles of earlier blocks, lumps and shapes closer than gap l0 to this "
+              "shape's surface are removed too (0: only those inside it; the shapes then "
+              "share the lattice and touch at l0)."),
+    Param("geometry.shape", "velocity", "vector", "m/s", Derived("zero"),
+          doc="Initial velocity v of the shape (of its centroid when it spins)."),
+    Param("geometry.shape", "spin", "spin", "rad/s", Derived("zero"),
+          doc="Initial angular velocity omega (2D: a number, counter-clockwise; 3D: a "
+              "vector): each particle starts at v + omega x (r - c), c the centroid of the "
+              "shape's particles (a rigid motion)."),
+    Param("geometry.shape", "packing", "str", None, "square", choices=("square", "hexagonal"),
+          doc="Lattice the shape is cut from: square (the MPS lattice) or hexagonal (2D, as "
+              "a block's)."),
     # [[probes]]
     Param("probes", "name", "str", None, REQUIRED,
           doc="The probe's column in probes.csv: letters, digits, _ and -, unique, not "
@@ -553,7 +630,8 @@ def _check_table() -> None:
     """Import-time sanity check of the table itself."""
     for p in PARAMS:
         assert p.section in SECTIONS, p
-        assert p.type in ("float", "int", "bool", "str", "vector", "list[str]"), p
+        assert p.type in ("float", "int", "bool", "str", "vector", "list[str]", "list[vector]",
+                      "spin"), p
     for name, preset in SCHEMES.items():
         assert set(preset) == {p.name for p in params_in("scheme")} - {"name"}, name
     # Every key the core reads from a case is declared, with the core's type

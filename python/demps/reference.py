@@ -59,6 +59,7 @@ EXAMPLES: dict[int, dict[str, Any]] = {
         "geometry.block.max": [0.1, 0.1],
         "geometry.lump.material": "water",
         "geometry.lump.center": [0.15, 0.15],
+        "geometry.shape.type": "disk",
         "probes.name": "bottom_right",
         "probes.kind": "pressure",
         "probes.position": [0.2, 0.005],
@@ -76,6 +77,7 @@ EXAMPLES: dict[int, dict[str, Any]] = {
         "geometry.block.max": [0.05, 0.05, 0.05],
         "geometry.lump.material": "water",
         "geometry.lump.center": [0.05, 0.05, 0.1],
+        "geometry.shape.type": "sphere",
         "probes.name": "bottom_right",
         "probes.kind": "pressure",
         "probes.position": [0.1, 0.05, 0.005],
@@ -87,13 +89,17 @@ _EXAMPLE_MATERIAL = "water"
 #: Optional sections that `show-defaults` prints commented out, and why.
 _COMMENTED_SECTIONS = {
     "geometry.lump": "optional: uncomment to add a lump (repeat the table for more)",
+    "geometry.shape": "optional: uncomment to add a shape (repeat the table for more; each "
+                      "type takes its own keys: see the meaning of type)",
     "probes": "optional: uncomment to add a sensor (repeat the table for more; a gauge "
               "takes x (and y) and half_width instead of position, size and reading)",
     "dem": 'only for case.framework = "dem" or "dem-mps": uncomment with one of those',
 }
 
 _TYPE_NAMES = {"float": "number", "int": "integer", "bool": "boolean", "str": "string",
-               "vector": "vector", "list[str]": "list of strings"}
+               "vector": "vector", "list[str]": "list of strings",
+               "list[vector]": "list of vectors (case.dim numbers each)",
+               "spin": "number (2D) or vector (3D)"}
 
 
 # --- shared descriptions ---------------------------------------------------------
@@ -249,6 +255,13 @@ def _value_schema(p: P.Param) -> dict:
     elif p.type == "vector":
         s = {"type": "array", "items": bounded({"type": "number"}), "minItems": 2,
              "maxItems": 3}
+    elif p.type == "list[vector]":
+        s = {"type": "array", "items": {"type": "array", "items": {"type": "number"},
+                                        "minItems": 2, "maxItems": 3}}
+    elif p.type == "spin":
+        s = {"anyOf": [{"type": "number"},
+                       {"type": "array", "items": {"type": "number"}, "minItems": 3,
+                        "maxItems": 3}]}
     elif p.type == "list[str]":
         item: dict = {"type": "string"}
         if p.choices is not None:
