@@ -1,11 +1,13 @@
-"""Output writers: the .vtu parses back (independently of our reader), the .pvd
-lists every frame after each write, diagnostics.csv has the documented header."""
+"""Output writers: the .vtu parses back (independently of our reader, by the
+VTK file-format spec with numpy and zlib, and in VTK's own reader), the .pvd
+lists every frame after each write, the walls go to the static file once,
+diagnostics.csv has the documented header."""
 
-import base64
 import csv
 import json
 import sys
 import xml.etree.ElementTree as ET
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -17,18 +19,44 @@ try:
 except ImportError:  # not installed: use the source tree
     sys.path.insert(0, str(ROOT / "python"))
 
-from demps.output import (DIAGNOSTICS_COLUMNS, DiagnosticsCsv, PvdWriter,  # noqa: E402
-                          RunOutput, read_pvd, read_vtu, write_json, write_vtu)
+from demps.output import (DIAGNOSTICS_COLUMNS, STATIC_FRAME, DiagnosticsCsv,  # noqa: E402
+                          PvdWriter, RunOutput, read_pvd, read_pvd_static, read_vtu,
+                          write_json, write_vtu)
 
 
-def decode(el):
-    """Decode one binary DataArray by hand: base64(UInt64 byte count + data)."""
-    assert el.get("format") == "binary"
-    raw = base64.b64decode(el.text.strip())
-    nbytes = int(np.frombuffer(raw[:8], dtype="<u8")[0])
-    assert nbytes == len(raw) - 8
+def parse(path):
+    """(XML root, appended bytes) of a VTK XML file with raw appended data,
+    split by hand: the XML up to <AppendedData>, the bytes after its '_'."""
+    data = Path(path).read_bytes()
+    at = data.index(b"<AppendedData")
+    assert b'encoding="raw"' in data[at:data.index(b">", at)]
+    start = data.index(b"_", at) + 1
+    end = data.rindex(b"</AppendedData>")
+    return ET.fromstring(data[:at] + b"</VTKFile>"), data[start:end]
+
+
+def decode(el, appended, compressed=True):
+    """Decode one appended DataArray by the VTK file-format spec: at its
+    offset, UInt64 [blocks, block size, last block size, compressed sizes...]
+    then each block's zlib stream (compressed), or a UInt64 byte count then
+    the data (raw)."""
+    assert el.get("format") == "appended"
+    at = int(el.get("offset"))
+    if compressed:
+        nb, bs, last = np.frombuffer(appended[at:at + 24], dtype="<u8")
+        sizes = np.frombuffer(appended[at + 24:at + 24 + 8 * int(nb)], dtype="<u8")
+        at += 24 + 8 * int(nb)
+        raw = b""
+        for k, size in enumerate(sizes):
+            block = zlib.decompress(appended[at:at + int(size)])
+            assert len(block) == (last if k == nb - 1 else bs)
+            raw += block
+            at += int(size)
+    else:
+        (nbytes,) = np.frombuffer(appended[at:at + 8], dtype="<u8")
+        raw = appended[at + 8:at + 8 + int(nbytes)]
     dtype = {"Float64": "<f8", "Int64": "<i8", "UInt8": "u1", "Int32": "<i4"}[el.get("type")]
-    a = np.frombuffer(raw[8:], dtype=dtype)
+    a = np.frombuffer(raw, dtype=dtype)
     nc = int(el.get("NumberOfComponents", "1"))
     return a.reshape(-1, nc) if nc > 1 else a
 
@@ -48,13 +76,19 @@ def frame_2d(n=7, seed=0):
     return pts, data
 
 
-def test_vtu_parses_with_xml_etree(tmp_path):
+@pytest.mark.parametrize("compress", [True, False])
+def test_vtu_decodes_by_the_spec(tmp_path, compress):
     pts, data = frame_2d()
     f = tmp_path / "f.vtu"
-    write_vtu(f, pts, data, time=0.25)
-    root = ET.parse(f).getroot()
+    write_vtu(f, pts, data, time=0.25, compress=compress)
+    root, appended = parse(f)
+
+    def decode(el):
+        return decode_spec(el, appended, compress)
+
     assert root.tag == "VTKFile" and root.get("type") == "UnstructuredGrid"
     assert root.get("header_type") == "UInt64" and root.get("byte_order") == "LittleEndian"
+    assert root.get("compressor") == ("vtkZLibDataCompressor" if compress else None)
     piece = root.find("UnstructuredGrid/Piece")
     assert piece.get("NumberOfPoints") == "7" and piece.get("NumberOfCells") == "7"
     points = decode(piece.find("Points/DataArray"))
@@ -76,6 +110,9 @@ def test_vtu_parses_with_xml_etree(tmp_path):
     np.testing.assert_array_equal(cells["types"], 1)  # VTK_VERTEX
     t = root.find("UnstructuredGrid/FieldData/DataArray[@Name='TimeValue']")
     assert decode(t)[0] == 0.25
+
+
+decode_spec = decode
 
 
 def test_vtu_round_trip_3d(tmp_path):
@@ -211,3 +248,130 @@ def test_plot_frames(tmp_path):
         select_frames([1, 2, 3], "5")
     with pytest.raises(ValueError, match="expected all, last"):
         select_frames([1, 2, 3], "first")
+
+
+class TankSim(StubSim):
+    """A moving state on a tank's lattice: `n` fluid particles (lattice
+    plus noise, random velocities and pressures), walls and dummies that
+    stay put; kind as the core reports it."""
+
+    def __init__(self, n_fluid=8192, n_wall=3712, seed=1):
+        rng = np.random.default_rng(seed)
+        self.n, self.dim = n_fluid + n_wall, 2
+        side = int(np.ceil(np.sqrt(n_fluid)))
+        i = np.arange(n_fluid)
+        lattice = np.stack([i % side, i // side], axis=1) * 0.003125
+        walls = np.stack([np.arange(n_wall) * 0.003125, np.full(n_wall, -0.01)], axis=1)
+        self.x = np.vstack([lattice + 1e-4 * rng.standard_normal((n_fluid, 2)), walls])
+        self.v = np.vstack([rng.standard_normal((n_fluid, 2)), np.zeros((n_wall, 2))])
+        self.p = np.concatenate([rng.random(n_fluid) * 4e3, rng.random(n_wall) * 4e3])
+        self.k = np.concatenate([np.zeros(n_fluid, np.uint8), np.where(
+            np.arange(n_wall) % 4 == 0, 1, 2).astype(np.uint8)])
+
+    def positions(self):
+        return self.x + self.time * self.v * (self.k == 0)[:, None]
+
+    def velocities(self):
+        return self.v
+
+    def pressure(self):
+        return self.p
+
+    def kind(self):
+        return self.k
+
+    def n_over_n0(self):
+        return 1 + 0.01 * np.sin(np.arange(self.n))
+
+
+FIELDS = ("velocity", "pressure", "number_density", "kind", "free_surface", "id")
+
+
+def test_walls_once_static_file_and_round_trip(tmp_path):
+    out = RunOutput(tmp_path / "run", FIELDS)
+    sim = TankSim(n_fluid=50, n_wall=20)
+    frames = []
+    for t in (0.0, 0.1, 0.2):
+        sim.time = t
+        frames.append(out.write_frame(sim))
+    static = tmp_path / "run" / "frames" / STATIC_FRAME
+    assert static.is_file()
+    assert read_pvd_static(tmp_path / "run" / "particles.pvd") == static
+    ds = ET.parse(tmp_path / "run" / "particles.pvd").getroot().findall("Collection/DataSet")
+    # each timestep names its frame (part 0) and the one static file (part 1)
+    assert [(d.get("timestep"), d.get("part")) for d in ds] == [
+        (t, part) for t in ("0.0", "0.1", "0.2") for part in ("0", "1")]
+    assert {d.get("file") for d in ds if d.get("part") == "1"} == {"frames/" + STATIC_FRAME}
+    assert [t for t, _ in read_pvd(tmp_path / "run" / "particles.pvd")] == [0.0, 0.1, 0.2]
+    root, _ = parse(frames[1])
+    assert root.find("UnstructuredGrid/Piece").get("NumberOfPoints") == "50"  # walls left out
+    f = read_vtu(frames[2])  # the static particles appended
+    assert f.num_points == 70 and f.time == 0.2
+    order = np.argsort(f.point_data["id"])
+    np.testing.assert_array_equal(f.points[order, :2], sim.positions())
+    np.testing.assert_array_equal(f.point_data["pressure"][order], sim.pressure())
+    np.testing.assert_array_equal(f.point_data["kind"][order], sim.kind())
+    assert read_vtu(frames[2], static=False).num_points == 50
+    # a resume to frame 1 keeps the static file; to frame 0 drops it too
+    mark = {"frames": 1, "diagnostics.csv": out.csv.size}
+    RunOutput(tmp_path / "run", FIELDS, resume=mark)
+    assert static.is_file() and read_pvd_static(tmp_path / "run" / "particles.pvd") == static
+    RunOutput(tmp_path / "run", FIELDS, resume={"frames": 0, "diagnostics.csv": out.csv.size})
+    assert not static.exists() and read_pvd_static(tmp_path / "run" / "particles.pvd") is None
+
+
+def test_walls_every_frame(tmp_path):
+    out = RunOutput(tmp_path / "run", FIELDS, static_walls=False, compress=False)
+    sim = TankSim(n_fluid=30, n_wall=10)
+    path = out.write_frame(sim)
+    assert not (tmp_path / "run" / "frames" / STATIC_FRAME).exists()
+    root, _ = parse(path)
+    assert root.get("compressor") is None
+    assert read_vtu(path).num_points == 40
+
+
+def test_frame_three_times_smaller_at_12k_particles(tmp_path):
+    """At the issue's 12k particles (8 192 moving, 3 712 walls and dummies,
+    the dam break at l0 = a/64), the default frame is at most a third of the
+    inline base64 frame of before: its raw data plus a third (base64), as
+    the uncompressed every-frame file here holds the same raw data. The
+    real dam break measured 1 434 575 -> 410 249 bytes (benchmarks/frame_size.py)."""
+    sim = TankSim()
+    sim.time = 0.05
+    raw = RunOutput(tmp_path / "raw", FIELDS, compress=False, static_walls=False)
+    lean = RunOutput(tmp_path / "lean", FIELDS)
+    before = raw.write_frame(sim).stat().st_size * 4 / 3
+    after = lean.write_frame(sim).stat().st_size
+    assert after * 3 <= before, (after, before)
+    a, b = read_vtu(tmp_path / "raw" / "frames" / "particles_000000.vtu"), \
+        read_vtu(tmp_path / "lean" / "frames" / "particles_000000.vtu")
+    ia, ib = np.argsort(a.point_data["id"]), np.argsort(b.point_data["id"])
+    np.testing.assert_array_equal(a.points[ia], b.points[ib])  # lossless
+    for k in FIELDS:
+        np.testing.assert_array_equal(a.point_data[k][ia], b.point_data[k][ib])
+
+
+def test_compressed_frames_open_in_vtk(tmp_path):
+    vtk = pytest.importorskip("vtk")
+    out = RunOutput(tmp_path / "run", FIELDS)
+    sim = TankSim(n_fluid=200, n_wall=60)
+    sim.time = 0.3
+    path = out.write_frame(sim)
+    for f, n in ((path, 200), (tmp_path / "run" / "frames" / STATIC_FRAME, 60)):
+        r = vtk.vtkXMLUnstructuredGridReader()
+        r.SetFileName(str(f))
+        r.Update()
+        g = r.GetOutput()
+        assert g.GetNumberOfPoints() == n and g.GetNumberOfCells() == n
+        mine = read_vtu(f, static=False)
+        p = g.GetPointData().GetArray("pressure")
+        np.testing.assert_array_equal([p.GetValue(i) for i in range(n)],
+                                      mine.point_data["pressure"])
+        pts = g.GetPoints()
+        np.testing.assert_array_equal([pts.GetPoint(i) for i in range(n)], mine.points)
+        assert g.GetFieldData().GetArray("TimeValue").GetValue(0) == 0.3
+    write_vtu(tmp_path / "empty.vtu", np.zeros((0, 2)), {"pressure": np.zeros(0)})
+    r = vtk.vtkXMLUnstructuredGridReader()
+    r.SetFileName(str(tmp_path / "empty.vtu"))
+    r.Update()
+    assert r.GetOutput().GetNumberOfPoints() == 0

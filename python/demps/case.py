@@ -267,6 +267,9 @@ class OutputSettings:
     interval: float
     fields: tuple[str, ...]
     directory: str
+    compress: bool = True
+    #: "once" (walls in frames/particles_static.vtu) or "every_frame"
+    walls: str = "once"
 
 
 @dataclass(frozen=True)
@@ -453,7 +456,8 @@ class Case:
                 "dt_max": self.time.dt_max,
             },
             "output": {"interval": self.output.interval, "fields": list(self.output.fields),
-                       "directory": self.output.directory},
+                       "directory": self.output.directory, "compress": self.output.compress,
+                       "walls": self.output.walls},
             "checkpoint": {"every_steps": self.checkpoint.every_steps,
                            "every_wall_seconds": self.checkpoint.every_wall_seconds,
                            "keep": self.checkpoint.keep,
@@ -730,6 +734,8 @@ class _Loader:
             interval=out.get("interval", time.end / 50.0),
             fields=out["fields"],
             directory=out.get("directory", f"runs/{name}"),
+            compress=out["compress"],
+            walls=out["walls"],
         )
         ck = self.section(self.table(d, "checkpoint", "checkpoint", False), "checkpoint",
                           "checkpoint")

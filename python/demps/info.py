@@ -22,7 +22,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .case import CaseError
+from .case import CaseError, shape_lines
 from .checkpoint import CHECKPOINT_DIR, list_checkpoints, step_of
 from .progress import format_duration
 from .rundir import RunLock, lock_owner
@@ -233,6 +233,15 @@ def summary(run_dir: str | Path) -> str:
         out.append(f"error        {info['error']}")
     if failure is not None:
         out += _failure_lines(failure, run_dir)
+
+    shapes = info.get("shapes")
+    if isinstance(shapes, list) and shapes:
+        try:
+            lines = shape_lines(shapes, dim or 2)
+        except (KeyError, TypeError, ValueError):
+            lines = ["(run.json's shapes cannot be read)"]
+        out.append("shapes       " + lines[0])
+        out += ["             " + ln for ln in lines[1:]]
 
     cps = checkpoints(run_dir)
     if cps:

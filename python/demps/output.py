@@ -1,15 +1,35 @@
 """Output files: VTK XML frames (.vtu + .pvd) for ParaView, diagnostics.csv, run.json.
 
 VTU layout (hand-written to avoid a dependency): an UnstructuredGrid with one
-VTK_VERTEX cell per particle; every DataArray is ``format="binary"``: one
-base64 stream of a UInt64 byte count followed by the little-endian data
-(``header_type="UInt64"``, uncompressed), which ParaView/VTK read. Points
-always have 3 components (2D gets z = 0) and so does velocity, so ParaView
-shows vectors. The frame's time is stored as the field array TimeValue.
+VTK_VERTEX cell per particle. The arrays follow the XML in one block of
+appended raw data (``<AppendedData encoding="raw">``, ``format="appended"``
+with each array's byte offset), each compressed with zlib in the layout of
+VTK's vtkZLibDataCompressor (``compressor="vtkZLibDataCompressor"``,
+``header_type="UInt64"``): a header of UInt64 numbers [number of blocks,
+uncompressed block size, size of the last block, compressed size of each
+block], then the blocks, each one zlib stream of at most `ZLIB_BLOCK`
+bytes of little-endian data. VTK's XML readers and ParaView read it;
+`read_vtu` reads it and the older inline base64 frames. Points always have
+3 components (2D gets z = 0) and so does velocity, so ParaView shows
+vectors. The frame's time is stored as the field array TimeValue.
+`output.compress = false` writes the same layout without compression.
+
+Walls that do not move (the wall and dummy particles) are written once, at
+the first frame, to ``frames/particles_static.vtu`` (with the frame's
+fields at that time), and every frame holds the other particles only
+(output.walls = "once", the default; "every_frame" keeps them in every
+frame, their pressure included). ``particles.pvd`` lists, at every
+timestep, the frame as part 0 and the one static file as part 1: ParaView's
+.pvd reader reads the DataSets of the time shown, so opening particles.pvd
+shows both, as two blocks, in one step. A frame that leaves the walls
+out says so in its field array StaticPoints (their number); `read_vtu`
+then appends them from the static file beside it, so every reader of
+demps sees whole frames.
 
 A run directory holds::
 
-    particles.pvd         collection of frames with their times
+    particles.pvd         collection of frames with their times (and the static part)
+    frames/particles_static.vtu  wall and dummy particles, written once
     frames/particles_000000.vtu ...
     diagnostics.csv       one row per output time
     probes.csv            one row per step: time, each [[probes]] reading (cases with probes)
@@ -37,6 +57,7 @@ import math
 import os
 import re
 import xml.etree.ElementTree as ET
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
@@ -47,12 +68,21 @@ from .checkpoint import CheckpointError
 from .rundir import TMP_SUFFIX, atomic_write, named_os_error
 from .solid_metrics import SOLID_METRICS_COLUMNS
 
-__all__ = ["VTK_VERTEX", "VTK_LINE", "write_vtu_lines", "DIAGNOSTICS_COLUMNS", "VtuFrame", "write_vtu", "read_vtu",
-           "PvdWriter", "read_pvd", "DiagnosticsCsv", "write_json", "frame_arrays",
+__all__ = ["VTK_VERTEX", "VTK_LINE", "ZLIB_BLOCK", "STATIC_FRAME", "write_vtu_lines", "DIAGNOSTICS_COLUMNS", "VtuFrame", "write_vtu", "read_vtu",
+           "PvdWriter", "read_pvd", "read_pvd_static", "DiagnosticsCsv", "write_json", "frame_arrays",
            "RunOutput"]
 
 VTK_VERTEX = 1
 VTK_LINE = 3
+#: Uncompressed bytes per zlib block (VTK's own writers use 32 KiB; larger
+#: blocks compress a little better and any size reads).
+ZLIB_BLOCK = 1 << 20
+#: zlib level: 6, zlib's default (9 measured 1 % smaller and 3x slower)
+ZLIB_LEVEL = 6
+#: The file of the particles that do not move, in the frames folder.
+STATIC_FRAME = "particles_static.vtu"
+#: Particle kinds that never move (geometry.KIND_WALL, KIND_DUMMY).
+STATIC_KINDS = (1, 2)
 
 DIAGNOSTICS_COLUMNS = ("time", "dt", "max_speed", "courant", "ppe_iterations",
                        "ppe_residual", "n_fluid", "n_solid", "n_wall", "n_dummy", "n_lost", "n_free_surface",
@@ -73,30 +103,60 @@ def _atomic_write(path: Path, data: str | bytes) -> None:
 
 # --- VTU -------------------------------------------------------------------------
 
-def _data_array(name: str, values: np.ndarray, indent: str) -> str:
+def _array_bytes(values: np.ndarray) -> tuple[str, int, int, bytes]:
+    """(VTK type, tuples, components, little-endian bytes) of an array."""
     a = np.asarray(values)
     if a.dtype == np.bool_:
         a = a.astype(np.uint8)
     vtk_type = _VTK_TYPES[np.dtype(a.dtype.name)]
     a = np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<"))
     ncomp = a.shape[1] if a.ndim == 2 else 1
-    raw = a.tobytes()
-    payload = base64.b64encode(np.uint64(len(raw)).astype("<u8").tobytes() + raw).decode()
-    # NumberOfTuples: VTK reads a field-data array without it as empty.
-    return (f'{indent}<DataArray type="{vtk_type}" Name="{name}" NumberOfTuples="{len(a)}" '
-            f'NumberOfComponents="{ncomp}" format="binary">{payload}</DataArray>\n')
+    return vtk_type, len(a), ncomp, a.tobytes()
+
+
+def _encode(raw: bytes, compress: bool) -> bytes:
+    """One array's appended data: UInt64 byte count and the bytes, or (zlib)
+    the vtkZLibDataCompressor header and blocks (module docstring)."""
+    if not compress:
+        return np.uint64(len(raw)).astype("<u8").tobytes() + raw
+    blocks = [zlib.compress(raw[i:i + ZLIB_BLOCK], ZLIB_LEVEL)
+              for i in range(0, len(raw), ZLIB_BLOCK)]
+    last = len(raw) - (len(blocks) - 1) * ZLIB_BLOCK if blocks else 0
+    header = np.array([len(blocks), ZLIB_BLOCK, last, *(len(b) for b in blocks)], dtype="<u8")
+    return header.tobytes() + b"".join(blocks)
+
+
+class _Appended:
+    """The XML elements of a file's arrays and their appended data."""
+
+    def __init__(self, compress: bool):
+        self.compress = compress
+        self.data: list[bytes] = []
+        self.offset = 0
+
+    def array(self, name: str, values: np.ndarray, indent: str) -> str:
+        vtk_type, n, ncomp, raw = _array_bytes(values)
+        blob = _encode(raw, self.compress)
+        el = (f'{indent}<DataArray type="{vtk_type}" Name="{name}" NumberOfTuples="{n}" '
+              f'NumberOfComponents="{ncomp}" format="appended" offset="{self.offset}"/>\n')
+        self.data.append(blob)
+        self.offset += len(blob)
+        return el  # NumberOfTuples: VTK reads a field-data array without it as empty
 
 
 def write_vtu(path: str | Path, points: np.ndarray, point_data: dict[str, np.ndarray],
-              time: float | None = None) -> None:
-    """Write particles as a .vtu file. points: (N, 2|3); point_data: name -> (N,) or (N, k)."""
+              time: float | None = None, compress: bool = True,
+              field_data: dict[str, np.ndarray] | None = None) -> None:
+    """Write particles as a .vtu file. points: (N, 2|3); point_data: name ->
+    (N,) or (N, k); field_data: name -> a short array of the whole frame."""
     n = len(points)
     _write_grid(path, points, point_data, {}, np.arange(n, dtype=np.int64),
-                np.full(n, VTK_VERTEX, dtype=np.uint8), 1, time)
+                np.full(n, VTK_VERTEX, dtype=np.uint8), 1, time, compress, field_data or {})
 
 
 def write_vtu_lines(path: str | Path, a: np.ndarray, b: np.ndarray,
-                    cell_data: dict[str, np.ndarray], time: float | None = None) -> None:
+                    cell_data: dict[str, np.ndarray], time: float | None = None,
+                    compress: bool = True) -> None:
     """Write one VTK line per row from a[k] to b[k] (the contact network);
     cell_data: name -> (K,) per line."""
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
@@ -105,10 +165,11 @@ def write_vtu_lines(path: str | Path, a: np.ndarray, b: np.ndarray,
     pts = np.empty((2 * k, dim))
     pts[0::2], pts[1::2] = a.reshape(k, dim), b.reshape(k, dim)
     _write_grid(path, pts, {}, cell_data, np.arange(2 * k, dtype=np.int64),
-                np.full(k, VTK_LINE, dtype=np.uint8), 2, time)
+                np.full(k, VTK_LINE, dtype=np.uint8), 2, time, compress, {})
 
 
-def _write_grid(path, points, point_data, cell_data, connectivity, types, per_cell, time):
+def _write_grid(path, points, point_data, cell_data, connectivity, types, per_cell, time,
+                compress=True, field_data=None):
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim == 1 and len(pts) == 0:
         pts = pts.reshape(0, 3)
@@ -124,31 +185,37 @@ def _write_grid(path, points, point_data, cell_data, connectivity, types, per_ce
     for name, v in cell_data.items():
         if len(v) != ncell:
             raise ValueError(f"cell array {name!r} has {len(v)} values for {ncell} cells")
+    app = _Appended(compress)
+    zl = ' compressor="vtkZLibDataCompressor"' if compress else ""
     parts = ['<?xml version="1.0"?>\n',
-             '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" '
-             'header_type="UInt64">\n', '  <UnstructuredGrid>\n']
+             f'<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" '
+             f'header_type="UInt64"{zl}>\n', '  <UnstructuredGrid>\n']
+    fields = dict(field_data or {})
     if time is not None:
-        parts += ['    <FieldData>\n',
-                  _data_array("TimeValue", np.array([time], dtype=np.float64), "      "),
-                  '    </FieldData>\n']
+        fields = {"TimeValue": np.array([time], dtype=np.float64), **fields}
+    if fields:
+        parts += ['    <FieldData>\n']
+        parts += [app.array(name, np.atleast_1d(v), "      ") for name, v in fields.items()]
+        parts += ['    </FieldData>\n']
     parts += [f'    <Piece NumberOfPoints="{n}" NumberOfCells="{ncell}">\n',
               '      <PointData>\n']
-    parts += [_data_array(name, v, "        ") for name, v in point_data.items()]
+    parts += [app.array(name, v, "        ") for name, v in point_data.items()]
     parts += ['      </PointData>\n']
     if cell_data:
         parts += ['      <CellData>\n']
-        parts += [_data_array(name, v, "        ") for name, v in cell_data.items()]
+        parts += [app.array(name, v, "        ") for name, v in cell_data.items()]
         parts += ['      </CellData>\n']
     parts += ['      <Points>\n',
-              _data_array("Points", pts, "        "), '      </Points>\n',
+              app.array("Points", pts, "        "), '      </Points>\n',
               '      <Cells>\n',
-              _data_array("connectivity", connectivity, "        "),
-              _data_array("offsets", np.arange(1, ncell + 1, dtype=np.int64) * per_cell,
-                          "        "),
-              _data_array("types", types, "        "),
+              app.array("connectivity", connectivity, "        "),
+              app.array("offsets", np.arange(1, ncell + 1, dtype=np.int64) * per_cell,
+                        "        "),
+              app.array("types", types, "        "),
               '      </Cells>\n', '    </Piece>\n', '  </UnstructuredGrid>\n',
-              '</VTKFile>\n']
-    _atomic_write(Path(path), "".join(parts))
+              '  <AppendedData encoding="raw">\n   _']
+    tail = b'\n  </AppendedData>\n</VTKFile>\n'
+    _atomic_write(Path(path), "".join(parts).encode("ascii") + b"".join(app.data) + tail)
 
 
 @dataclass
@@ -158,30 +225,74 @@ class VtuFrame:
     time: float | None = None
     cells: dict[str, np.ndarray] = field(default_factory=dict)
     cell_data: dict[str, np.ndarray] = field(default_factory=dict)
+    #: field arrays other than TimeValue (StaticPoints: see the module docstring)
+    field_data: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def num_points(self) -> int:
         return len(self.points)
 
 
-def _read_array(el: ET.Element, header_dtype: np.dtype) -> np.ndarray:
+def _read_array(el: ET.Element, header_dtype: np.dtype, appended: bytes | None = None,
+                compressed: bool = False) -> np.ndarray:
     dtype = _NUMPY_TYPES[el.get("type")].newbyteorder("<")  # KeyError: unknown type
     fmt = el.get("format", "ascii")
     text = (el.text or "").strip()
     if fmt == "ascii":
         a = np.array(text.split(), dtype=dtype)
     elif fmt == "binary":
+        if compressed:
+            raise ValueError("compressed inline binary arrays are not supported by this reader")
         raw = base64.b64decode(text)
         nbytes = int(np.frombuffer(raw[:header_dtype.itemsize], dtype=header_dtype)[0])
         body = raw[header_dtype.itemsize:header_dtype.itemsize + nbytes]
         if len(body) != nbytes:
             raise ValueError(f"DataArray {el.get('Name')!r}: truncated data")
         a = np.frombuffer(body, dtype=dtype)
+    elif fmt == "appended":
+        if appended is None:
+            raise ValueError(f"DataArray {el.get('Name')!r}: appended, but the file has no "
+                             f"raw AppendedData")
+        body = _decode_appended(appended, int(el.get("offset")), header_dtype, compressed,
+                                el.get("Name"))
+        a = np.frombuffer(body, dtype=dtype)
     else:
         raise ValueError(f"DataArray format {fmt!r} is not supported by this reader")
     ncomp = int(el.get("NumberOfComponents", "1"))
     a = a.astype(dtype.newbyteorder("="))
     return a.reshape(-1, ncomp) if ncomp > 1 else a
+
+
+def _decode_appended(data: bytes, offset: int, header: np.dtype, compressed: bool,
+                     name: str) -> bytes:
+    """The bytes of one appended array at `offset` (module docstring)."""
+    w = header.itemsize
+
+    def ints(at: int, count: int) -> np.ndarray:
+        if at + count * w > len(data):
+            raise ValueError(f"DataArray {name!r}: truncated data")
+        return np.frombuffer(data[at:at + count * w], dtype=header).astype(np.int64)
+
+    if not compressed:
+        (nbytes,) = ints(offset, 1)
+        body = data[offset + w:offset + w + nbytes]
+        if len(body) != nbytes:
+            raise ValueError(f"DataArray {name!r}: truncated data")
+        return body
+    nblocks, _, _ = ints(offset, 3)
+    sizes = ints(offset + 3 * w, int(nblocks))
+    at = offset + (3 + int(nblocks)) * w
+    out = []
+    for size in sizes:
+        chunk = data[at:at + size]
+        if len(chunk) != size:
+            raise ValueError(f"DataArray {name!r}: truncated data")
+        try:
+            out.append(zlib.decompress(chunk))
+        except zlib.error as e:
+            raise ValueError(f"DataArray {name!r}: bad zlib data ({e})") from None
+        at += int(size)
+    return b"".join(out)
 
 
 def _parse_xml(path: str | Path) -> ET.Element:
@@ -194,43 +305,96 @@ def _parse_xml(path: str | Path) -> ET.Element:
                          f"(a run killed while writing it)?") from None
 
 
-def read_vtu(path: str | Path) -> VtuFrame:
-    """Read a .vtu written by `write_vtu` (inline binary or ascii, uncompressed).
-    Anything unreadable is a ValueError naming the file."""
-    root = _parse_xml(path)
+def _parse_vtk(path: str | Path) -> tuple[ET.Element, bytes | None]:
+    """(XML root, raw appended data or None) of a VTK XML file: the XML is
+    parsed up to <AppendedData>, whose raw bytes follow its '_'."""
     try:
-        return _vtu_frame(root, path)
+        data = Path(path).read_bytes()
+    except OSError as e:
+        raise named_os_error(e, Path(path)) from None
+    at = data.find(b"<AppendedData")
+    if at < 0:
+        return _parse_xml(path), None
+    start = data.find(b"_", data.find(b">", at)) + 1
+    end = data.rfind(b"</AppendedData>")
+    if start <= 0 or end < start:
+        raise ValueError(f"{path}: its AppendedData is cut short (a run killed while "
+                         f"writing it?)")
+    try:
+        root = ET.fromstring(data[:at] + b"</VTKFile>")
+    except ET.ParseError as e:
+        raise ValueError(f"{path}: not a complete XML file ({e})") from None
+    return root, data[start:end]
+
+
+def read_vtu(path: str | Path, static: bool = True) -> VtuFrame:
+    """Read a .vtu written by `write_vtu` (appended raw, zlib or not; inline
+    binary or ascii). A frame without its static particles (field array
+    StaticPoints) gets them appended from particles_static.vtu beside it
+    unless `static` is False. Anything unreadable is a ValueError naming the file."""
+    root, appended = _parse_vtk(path)
+    try:
+        frame = _vtu_frame(root, path, appended)
     except (KeyError, AttributeError, TypeError, IndexError, binascii.Error) as e:
         # a missing element or attribute, an unknown type, bad base64
         raise ValueError(f"{path}: not a VTU file this reader understands ({e})") from None
     except ValueError as e:
         msg = str(e)
         raise ValueError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
+    if static and "StaticPoints" in frame.field_data:
+        frame = _with_static(frame, Path(path))
+    return frame
 
 
-def _vtu_frame(root: ET.Element, path: str | Path) -> VtuFrame:
+def _with_static(frame: VtuFrame, path: Path) -> VtuFrame:
+    """`frame` and after its points those of the static file beside it."""
+    spath = path.parent / STATIC_FRAME
+    if not spath.is_file():
+        raise ValueError(f"{path}: its wall and dummy particles are in {spath}, which is "
+                         f"missing")
+    st = read_vtu(spath, static=False)
+    want = int(frame.field_data["StaticPoints"][0])
+    if st.num_points != want:
+        raise ValueError(f"{spath}: holds {st.num_points} points, {path} expects {want}")
+    out = VtuFrame(points=np.concatenate([frame.points, st.points]), time=frame.time,
+                   field_data={k: v for k, v in frame.field_data.items() if k != "StaticPoints"})
+    for k, v in frame.point_data.items():
+        if k in st.point_data:
+            out.point_data[k] = np.concatenate([v, st.point_data[k].astype(v.dtype)])
+    return out
+
+
+def _vtu_frame(root: ET.Element, path: str | Path, appended: bytes | None = None) -> VtuFrame:
     if root.tag != "VTKFile" or root.get("type") != "UnstructuredGrid":
         raise ValueError(f"{path}: not a VTK UnstructuredGrid file")
-    if root.get("compressor"):
-        raise ValueError(f"{path}: compressed VTU files are not supported by this reader")
+    compressor = root.get("compressor")
+    if compressor not in (None, "", "vtkZLibDataCompressor"):
+        raise ValueError(f"{path}: compressor {compressor!r} is not supported by this reader")
+    compressed = bool(compressor)
     if root.get("byte_order", "LittleEndian") != "LittleEndian":
         raise ValueError(f"{path}: big-endian VTU files are not supported by this reader")
     header_type = root.get("header_type", "UInt32")
     if header_type not in ("UInt32", "UInt64"):
         raise ValueError(f"{path}: unknown header_type {header_type!r}")
     header = np.dtype("<u4" if header_type == "UInt32" else "<u8")
+
+    def read(el):
+        return _read_array(el, header, appended, compressed)
+
     grid = root.find("UnstructuredGrid")
     piece = grid.find("Piece")
-    frame = VtuFrame(points=_read_array(piece.find("Points/DataArray"), header))
-    t = grid.find("FieldData/DataArray[@Name='TimeValue']")
-    if t is not None:
-        frame.time = float(_read_array(t, header)[0])
+    frame = VtuFrame(points=read(piece.find("Points/DataArray")))
+    for el in grid.findall("FieldData/DataArray"):
+        if el.get("Name") == "TimeValue":
+            frame.time = float(read(el)[0])
+        else:
+            frame.field_data[el.get("Name")] = read(el)
     for el in piece.findall("PointData/DataArray"):
-        frame.point_data[el.get("Name")] = _read_array(el, header)
+        frame.point_data[el.get("Name")] = read(el)
     for el in piece.findall("CellData/DataArray"):
-        frame.cell_data[el.get("Name")] = _read_array(el, header)
+        frame.cell_data[el.get("Name")] = read(el)
     for el in piece.findall("Cells/DataArray"):
-        frame.cells[el.get("Name")] = _read_array(el, header)
+        frame.cells[el.get("Name")] = read(el)
     n = int(piece.get("NumberOfPoints"))
     if frame.points.shape != (n, 3):
         raise ValueError(f"{path}: {frame.points.shape[0]} points, header says {n}")
@@ -249,8 +413,13 @@ class PvdWriter:
     def __init__(self, path: str | Path, keep: int | None = None):
         self.path = Path(path)
         self.entries: list[tuple[float, str]] = []
+        #: the static part (file relative to the .pvd), listed without a timestep
+        self.static: str | None = None
         if keep is not None:
             old = read_pvd(self.path) if self.path.is_file() else []
+            static = read_pvd_static(self.path) if self.path.is_file() else None
+            if static is not None and keep > 0:
+                self.static = os.path.relpath(static, self.path.parent).replace(os.sep, "/")
             if len(old) < keep:
                 raise CheckpointError(f"{self.path}: has {len(old)} frames, the checkpoint was "
                                       f"taken after {keep}: the run directory does not reach it")
@@ -266,6 +435,8 @@ class PvdWriter:
         caller's to delete)."""
         if len(self.entries) > keep:
             del self.entries[keep:]
+            if keep == 0:
+                self.static = None  # written with the first frame
             self.write()
 
     def add(self, time: float, file: str | Path) -> None:
@@ -273,25 +444,46 @@ class PvdWriter:
         self.entries.append((float(time), rel))
         self.write()
 
+    def set_static(self, file: str | Path | None) -> None:
+        """List `file` as the static part (None: no static part)."""
+        self.static = None if file is None else \
+            os.path.relpath(Path(file), self.path.parent).replace(os.sep, "/")
+
     def write(self) -> None:
         lines = ['<?xml version="1.0"?>\n',
                  '<VTKFile type="Collection" version="1.0" byte_order="LittleEndian">\n',
                  '  <Collection>\n']
-        lines += [f'    <DataSet timestep="{t!r}" group="" part="0" file="{f}"/>\n'
-                  for t, f in self.entries]
+        for t, f in self.entries:
+            lines.append(f'    <DataSet timestep="{t!r}" group="" part="0" file="{f}"/>\n')
+            if self.static is not None:
+                # the one static file at every time: a reader that restricts the
+                # collection to a timestep (ParaView's) keeps only the DataSets
+                # that name it
+                lines.append(f'    <DataSet timestep="{t!r}" group="" part="1" '
+                             f'file="{self.static}"/>\n')
         lines += ['  </Collection>\n', '</VTKFile>\n']
         _atomic_write(self.path, "".join(lines))
 
 
 def read_pvd(path: str | Path) -> list[tuple[float, Path]]:
-    """(time, absolute frame path) of each DataSet of a .pvd file."""
+    """(time, absolute frame path) of each frame of a .pvd file: its DataSets
+    of part 0 (the static part 1 is `read_pvd_static`'s)."""
     path = Path(path)
     root = _parse_xml(path)
     try:
         return [(float(d.get("timestep")), path.parent / d.get("file"))
-                for d in root.iter("DataSet")]
+                for d in root.iter("DataSet") if d.get("part", "0") != "1"]
     except (TypeError, ValueError):
         raise ValueError(f"{path}: a DataSet without a numeric timestep or a file") from None
+
+
+def read_pvd_static(path: str | Path) -> Path | None:
+    """The static part of a .pvd file (the file of its part-1 DataSets), or None."""
+    path = Path(path)
+    for d in _parse_xml(path).iter("DataSet"):
+        if d.get("part") == "1" and d.get("file"):
+            return path.parent / d.get("file")
+    return None
 
 
 # --- CSV and JSON ------------------------------------------------------------------
@@ -415,16 +607,21 @@ class RunOutput:
     PROBES_CSV = "probes.csv"
     BODIES_CSV = "bodies.csv"
     _FRAME = re.compile(r"^(particles|contacts)_(\d{6})\.vtu$")
+    _STATIC = re.compile(r"^particles_static\.vtu$")
 
     def __init__(self, out_dir: str | Path, fields: Iterable[str],
                  columns: Iterable[str] = DIAGNOSTICS_COLUMNS, contacts: bool = False,
                  solids: bool = False, resume: dict | None = None, grains: bool = False,
-                 probes: Iterable[str] = (), bodies: Iterable[str] = ()):
+                 probes: Iterable[str] = (), bodies: Iterable[str] = (),
+                 compress: bool = True, static_walls: bool = True):
         """contacts: write the DEM's contact frames and broken_bonds.csv;
         solids: solid_metrics.csv; grains: the frames of a dry DEM run (its
         own points and arrays: `sim.frame_points`, `sim.frame_arrays`);
         probes, bodies: the columns of probes.csv and bodies.csv (empty:
-        the file is not written), one row per step.
+        the file is not written), one row per step. compress: zlib frames
+        (output.compress); static_walls: the wall and dummy particles in
+        particles_static.vtu once (output.walls = "once"), not in every
+        frame (MPS runs only: a dry DEM run's frames are its own).
         resume: the `mark` a checkpoint recorded: every file is cut back to
         it (frames after it, and temporaries of writes a kill cut short,
         deleted), and the run continues from there. None: a new run (the
@@ -432,6 +629,8 @@ class RunOutput:
         self.dir = Path(out_dir)
         self.fields = tuple(fields)
         self.grains = grains
+        self.compress = compress
+        self.static_walls = static_walls and not grains
         self.frame_dir = self.dir / self.FRAME_DIR
         self.frame_dir.mkdir(parents=True, exist_ok=True)
         mark = resume
@@ -480,9 +679,13 @@ class RunOutput:
         for p in self.frame_dir.iterdir():
             name = p.name
             tmp = name.endswith(TMP_SUFFIX)
-            m = self._FRAME.match(name[:-len(TMP_SUFFIX)] if tmp else name)
+            base = name[:-len(TMP_SUFFIX)] if tmp else name
+            m = self._FRAME.match(base)
             if m and p.is_file() and ((tmp and temporaries) or int(m.group(2)) >= first):
                 p.unlink(missing_ok=True)
+            elif self._STATIC.match(base) and p.is_file() and ((tmp and temporaries)
+                                                               or first == 0):
+                p.unlink(missing_ok=True)  # written with frame 0, gone with it
         for name in (self.PVD_NAME, self.CONTACTS_PVD):
             (self.dir / (name + TMP_SUFFIX)).unlink(missing_ok=True)
 
@@ -527,14 +730,18 @@ class RunOutput:
         """The particle frame (and, for a DEM run, the contact network)."""
         path = self.frame_dir / f"particles_{self.frames:06d}.vtu"
         if self.grains:
-            write_vtu(path, sim.frame_points(), sim.frame_arrays(self.fields), time=sim.time)
+            write_vtu(path, sim.frame_points(), sim.frame_arrays(self.fields), time=sim.time,
+                      compress=self.compress)
+        elif self.static_walls:
+            self._write_split_frame(sim, path)
         else:
-            write_vtu(path, sim.positions(), frame_arrays(sim, self.fields), time=sim.time)
+            write_vtu(path, sim.positions(), frame_arrays(sim, self.fields), time=sim.time,
+                      compress=self.compress)
         self.pvd.add(sim.time, path)
         if self.contacts_pvd is not None:
             c = sim.contacts()
             cpath = self.frame_dir / f"contacts_{self.frames:06d}.vtu"
-            write_vtu_lines(cpath, c["a"], c["b"], {
+            write_vtu_lines(cpath, c["a"], c["b"], compress=self.compress, cell_data={
                 "normal_force": c["normal_force"], "tangential_force": c["tangential_force"],
                 "bonded": c["bonded"].astype(np.uint8), "with_wall": c["with_wall"].astype(np.uint8),
                 "id_a": c["ids"][:, 0].astype(np.int64), "id_b": c["ids"][:, 1].astype(np.int64),
@@ -542,6 +749,26 @@ class RunOutput:
             self.contacts_pvd.add(sim.time, cpath)
         self.frames += 1
         return path
+
+    def _write_split_frame(self, sim, path: Path) -> None:
+        """The moving particles to `path`; the wall and dummy ones to the
+        static file, with the first frame only (they never move: their kind
+        is fixed, spray leaves as KIND_LOST from the fluid)."""
+        x = sim.positions()
+        arrays = frame_arrays(sim, self.fields)
+        still = np.isin(sim.kind(), STATIC_KINDS)
+        if not still.any():
+            write_vtu(path, x, arrays, time=sim.time, compress=self.compress)
+            return
+        static = self.frame_dir / STATIC_FRAME
+        if self.frames == 0:
+            write_vtu(static, x[still], {k: v[still] for k, v in arrays.items()},
+                      time=sim.time, compress=self.compress)
+            self.pvd.set_static(static)
+        moving = ~still
+        write_vtu(path, x[moving], {k: v[moving] for k, v in arrays.items()}, time=sim.time,
+                  compress=self.compress,
+                  field_data={"StaticPoints": np.array([int(still.sum())], dtype=np.int64)})
 
     def write_broken(self, broken: dict) -> int:
         """Append bonds broken since the last call (from `take_broken`)."""

@@ -401,7 +401,16 @@ PARAMS: list[Param] = [
               "so a shorter interval would shorten every step; such a case is refused."),
     Param("output", "fields", "list[str]", None, list(OUTPUT_FIELDS[:6]),
           choices=OUTPUT_FIELDS,
-          doc="Point arrays written to each .vtu frame."),
+          doc="Point arrays written to each .vtu frame (the positions always are; fewer "
+              "fields, smaller frames)."),
+    Param("output", "compress", "bool", None, True,
+          doc="Compress the frames' arrays with zlib (VTK's vtkZLibDataCompressor, which "
+              "ParaView and VTK's XML readers read); false: raw binary."),
+    Param("output", "walls", "str", None, "once", choices=("once", "every_frame"),
+          doc="once: the wall and dummy particles, which do not move, are written with the "
+              "first frame to frames/particles_static.vtu only, which particles.pvd lists "
+              "beside every frame (their fields as at that time: follow wall pressures with "
+              "[[probes]]); every_frame: in every frame, as the other particles."),
     Param("output", "directory", "str", None, Derived("runs/<case name>, relative to the "
                                                      "working directory"),
           doc="Where frames, diagnostics.csv and run.json go."),

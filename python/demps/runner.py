@@ -31,6 +31,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ._version import __version__
+from .case import shape_lines
 from .checkpoint import Checkpointer, case_fingerprint, latest_checkpoint
 from .native import core_version, is_simulation_error
 from .output import RunOutput, write_json
@@ -186,11 +187,18 @@ def _run_locked(sim, case, spec, end, t0, out_path, source, progress, quiet, str
     out = RunOutput(out_path, case.output.fields, columns=sim.diagnostics_columns,
                     contacts=spec.contacts, solids=spec.solid_metrics, grains=spec.dry,
                     probes=sim.probe_columns, bodies=sim.body_columns,
-                    resume=None if resume is None else resume.outputs)
+                    resume=None if resume is None else resume.outputs,
+                    compress=case.output.compress,
+                    static_walls=case.output.walls == "once")
     (out.dir / FAILURE_JSON).unlink(missing_ok=True)
     warnings = sim.warnings()
     for w in warnings:  # also with quiet: a caveat about the results, not progress
         print(f"demps: warning: {w}", file=sys.stderr, flush=True)
+    shapes = case.shape_summary()
+    if shapes and not quiet and resume is None:
+        # the discretisation of each shape, before the first step
+        for line in shape_lines(shapes, case.dim):
+            print(f"demps: {line}", file=sys.stderr, flush=True)
     copy = out.dir / "case.toml"
     if resume is None and source is not None and source.is_file() and \
             not (copy.exists() and copy.samefile(source)):
@@ -232,6 +240,8 @@ def _run_locked(sim, case, spec, end, t0, out_path, source, progress, quiet, str
             "checkpoint": str(resume.path), "time": t0, "step": resume.step, "at": _now()}],
         "warnings": warnings,
     }
+    if shapes:
+        info["shapes"] = shapes
     out.write_run_json(info)
 
     step0 = sim.step_count
