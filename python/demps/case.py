@@ -268,7 +268,7 @@ class OutputSettings:
     fields: tuple[str, ...]
     directory: str
     compress: bool = True
-    #: "once" (walls in frames/particles_static.vtu) or "every_frame"
+    #: "once" (walls in frames/static.vtu) or "every_frame"
     walls: str = "once"
 
 

@@ -36,7 +36,10 @@ Conventions:
   material of the case file (their density only enters pair averages).
 * Shapes ([[geometry.shape]], `demps.shapes`) are cut from the tank's
   lattice (sites at tank.min + (i + 1/2) l0, or its hexagonal rows): the
-  sites inside the shape or on its surface. A shape wins over every block,
+  sites whose signed distance from the shape's surface is at most delta,
+  the offset (|delta| <= l0/2) for which the sites' cells hold the shape's
+  exact volume best (`shapes.matched_offset`; 0 where the volume has no
+  closed form, and for wall shapes). A shape wins over every block,
   lump and shape before it: their particles inside it, or closer than its
   gap to it, are removed (`lay_out`). A shape's particles start with the
   rigid velocity v + omega x (r - c), c the centroid of its particles. A
@@ -218,6 +221,9 @@ class Sites:
     removed_by: dict[int, int] = field(default_factory=dict)
     #: an axis along which the shape's sites left the tank interior (None: none)
     outside: int | None = None
+    #: a shape's surface offset: its sites are those with signed distance
+    #: <= offset (`shapes.matched_offset`), and so are the sites it removes
+    offset: float = 0.0
 
 
 def lay_out(case) -> list[Sites]:
@@ -232,8 +238,9 @@ def lay_out(case) -> list[Sites]:
     lo, hi = np.asarray(t.min, dtype=np.float64), np.asarray(t.max, dtype=np.float64)
     tol = S.ON_SURFACE * l0
     for shape in case.shapes:
-        p = S.lattice_sites(shape.region, t.min, l0, shape.packing)
-        sites = Sites(p, laid=len(p))
+        p, delta = S.lattice_sites(shape.region, t.min, l0, shape.packing,
+                                   match_volume=not shape.wall)
+        sites = Sites(p, laid=len(p), offset=delta)
         beyond = (p < lo - tol) | (p > hi + tol)
         if beyond.any():
             if not shape.wall:
@@ -246,20 +253,22 @@ def lay_out(case) -> list[Sites]:
             sites.positions = p[keep]
             sites.kind = np.where(depth[keep] < t.wall_layers * l0 - tol, KIND_WALL,
                                   KIND_DUMMY).astype(np.uint8)
-        _remove_inside(out, shape, len(out), l0)
+        _remove_inside(out, shape, delta, len(out), l0)
         out.append(sites)
     return out
 
 
-def _remove_inside(earlier: list[Sites], shape, index: int, l0: float) -> None:
-    """Drop the sites of `earlier` inside `shape` or within its gap."""
-    reach = shape.gap * l0 + S.ON_SURFACE * l0
+def _remove_inside(earlier: list[Sites], shape, delta: float, index: int, l0: float) -> None:
+    """Drop the sites of `earlier` inside `shape` (its surface moved by
+    `delta`, as its own sites were cut) or within its gap."""
+    reach = shape.gap * l0 + delta
     lo, hi = shape.region.bounds()
     for s in earlier:
         p = s.positions
         if not len(p):
             continue
-        near = np.flatnonzero(np.all((p >= lo - reach) & (p <= hi + reach), axis=1))
+        pad = max(reach, 0.0) + S.ON_SURFACE * l0
+        near = np.flatnonzero(np.all((p >= lo - pad) & (p <= hi + pad), axis=1))
         hit = near[shape.region.inside(p[near], reach)] if len(near) else near
         if len(hit):
             keep = np.ones(len(p), dtype=bool)

@@ -15,7 +15,7 @@ vectors. The frame's time is stored as the field array TimeValue.
 `output.compress = false` writes the same layout without compression.
 
 Walls that do not move (the wall and dummy particles) are written once, at
-the first frame, to ``frames/particles_static.vtu`` (with the frame's
+the first frame, to ``frames/static.vtu`` (with the frame's
 fields at that time), and every frame holds the other particles only
 (output.walls = "once", the default; "every_frame" keeps them in every
 frame, their pressure included). ``particles.pvd`` lists, at every
@@ -29,7 +29,7 @@ demps sees whole frames.
 A run directory holds::
 
     particles.pvd         collection of frames with their times (and the static part)
-    frames/particles_static.vtu  wall and dummy particles, written once
+    frames/static.vtu     wall and dummy particles, written once
     frames/particles_000000.vtu ...
     diagnostics.csv       one row per output time
     probes.csv            one row per step: time, each [[probes]] reading (cases with probes)
@@ -80,7 +80,7 @@ ZLIB_BLOCK = 1 << 20
 #: zlib level: 6, zlib's default (9 measured 1 % smaller and 3x slower)
 ZLIB_LEVEL = 6
 #: The file of the particles that do not move, in the frames folder.
-STATIC_FRAME = "particles_static.vtu"
+STATIC_FRAME = "static.vtu"
 #: Particle kinds that never move (geometry.KIND_WALL, KIND_DUMMY).
 STATIC_KINDS = (1, 2)
 
@@ -330,7 +330,7 @@ def _parse_vtk(path: str | Path) -> tuple[ET.Element, bytes | None]:
 def read_vtu(path: str | Path, static: bool = True) -> VtuFrame:
     """Read a .vtu written by `write_vtu` (appended raw, zlib or not; inline
     binary or ascii). A frame without its static particles (field array
-    StaticPoints) gets them appended from particles_static.vtu beside it
+    StaticPoints) gets them appended from static.vtu beside it
     unless `static` is False. Anything unreadable is a ValueError naming the file."""
     root, appended = _parse_vtk(path)
     try:
@@ -413,7 +413,7 @@ class PvdWriter:
     def __init__(self, path: str | Path, keep: int | None = None):
         self.path = Path(path)
         self.entries: list[tuple[float, str]] = []
-        #: the static part (file relative to the .pvd), listed without a timestep
+        #: the static part (file relative to the .pvd), listed at every timestep as part 1
         self.static: str | None = None
         if keep is not None:
             old = read_pvd(self.path) if self.path.is_file() else []
@@ -607,7 +607,7 @@ class RunOutput:
     PROBES_CSV = "probes.csv"
     BODIES_CSV = "bodies.csv"
     _FRAME = re.compile(r"^(particles|contacts)_(\d{6})\.vtu$")
-    _STATIC = re.compile(r"^particles_static\.vtu$")
+    _STATIC = re.compile(r"^static\.vtu$")
 
     def __init__(self, out_dir: str | Path, fields: Iterable[str],
                  columns: Iterable[str] = DIAGNOSTICS_COLUMNS, contacts: bool = False,
@@ -620,7 +620,7 @@ class RunOutput:
         probes, bodies: the columns of probes.csv and bodies.csv (empty:
         the file is not written), one row per step. compress: zlib frames
         (output.compress); static_walls: the wall and dummy particles in
-        particles_static.vtu once (output.walls = "once"), not in every
+        static.vtu once (output.walls = "once"), not in every
         frame (MPS runs only: a dry DEM run's frames are its own).
         resume: the `mark` a checkpoint recorded: every file is cut back to
         it (frames after it, and temporaries of writes a kill cut short,

@@ -408,7 +408,7 @@ PARAMS: list[Param] = [
               "ParaView and VTK's XML readers read); false: raw binary."),
     Param("output", "walls", "str", None, "once", choices=("once", "every_frame"),
           doc="once: the wall and dummy particles, which do not move, are written with the "
-              "first frame to frames/particles_static.vtu only, which particles.pvd lists "
+              "first frame to frames/static.vtu only, which particles.pvd lists "
               "beside every frame (their fields as at that time: follow wall pressures with "
               "[[probes]]); every_frame: in every frame, as the other particles."),
     Param("output", "directory", "str", None, Derived("runs/<case name>, relative to the "

@@ -37,7 +37,7 @@ OWN_FILES = ("run.json", "case.toml", "failure.json", "particles.pvd", "contacts
              "diagnostics.csv", "solid_metrics.csv", "broken_bonds.csv", "probes.csv",
              "bodies.csv")
 #: (sub-directory, file-name pattern) of the other files demps writes.
-OWN_PATTERNS = (("frames", re.compile(r"^((particles|contacts)_\d{6}|particles_static)\.vtu$")),
+OWN_PATTERNS = (("frames", re.compile(r"^((particles|contacts)_\d{6}|static)\.vtu$")),
                 ("checkpoints", re.compile(r"^(failure_)?step_\d+\.(h5|ckpt)$")))
 
 

@@ -173,8 +173,6 @@ def polygon_problem(vertices: np.ndarray) -> str | None:
     m = len(v)
     if m < 3:
         return f"has {m} vertices; a polygon needs at least 3"
-    if abs(_shoelace(v)) <= 1e-12 * float(np.ptp(v, axis=0).max()) ** 2:
-        return "encloses no area (its vertices lie on one line)"
     a, b = v, np.roll(v, -1, axis=0)
     for i in range(m):
         for j in range(i + 1, m):
@@ -183,6 +181,8 @@ def polygon_problem(vertices: np.ndarray) -> str | None:
             if _segments_cross(a[i], b[i], a[j], b[j]):
                 return (f"crosses itself: edge {i} ({_pt(a[i])} to {_pt(b[i])}) meets edge {j} "
                         f"({_pt(a[j])} to {_pt(b[j])})")
+    if abs(_shoelace(v)) <= 1e-12 * float(np.ptp(v, axis=0).max()) ** 2:
+        return "encloses no area (its vertices lie on one line)"
     return None
 
 
@@ -309,7 +309,7 @@ class Mesh(Region):
         if len(p) == 0:
             return np.zeros(0, dtype=bool)
         lo, hi = self.bounds()
-        if tol > 1e-6 * float(np.max(hi - lo)):  # a gap: trimesh's distance
+        if abs(tol) > 1e-6 * float(np.max(hi - lo)):  # an offset or gap: trimesh's distance
             return self.signed_distance(p) <= tol
         box = np.all((p >= lo - tol) & (p <= hi + tol), axis=1)
         out = np.zeros(len(p), dtype=bool)
@@ -423,32 +423,67 @@ def cell_volume(packing: str, l0: float, dim: int) -> float:
     return l0 ** dim if packing == "square" else math.sqrt(3.0) / 2.0 * l0 * l0
 
 
-def lattice_sites(region: Region, origin: Sequence[float], l0: float, packing: str,
-                  clip: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def lattice_candidates(region: Region, origin: Sequence[float], l0: float, packing: str,
+                       margin: float) -> np.ndarray:
     """The sites of the case lattice (anchored at `origin`, the tank's lower
-    corner) inside `region`, within the box `clip` if given; in lattice
-    order (the first axis varying slowest, as `geometry.block_positions`)."""
+    corner) in the region's bounds grown by `margin`, in lattice order (the
+    first axis varying slowest, as `geometry.block_positions`)."""
     lo, hi = region.bounds()
-    if clip is not None:
-        lo, hi = np.maximum(lo, clip[0]), np.minimum(hi, clip[1])
-    if np.any(hi < lo):
-        return np.zeros((0, len(origin)))
+    lo, hi = lo - margin, hi + margin
     o = np.asarray(origin, dtype=np.float64)
     if packing == "square":
-        ranges = [np.arange(math.floor((a - b) / l0 - 0.5) , math.ceil((c - b) / l0 - 0.5) + 1)
+        ranges = [np.arange(math.floor((a - b) / l0 - 0.5), math.ceil((c - b) / l0 - 0.5) + 1)
                   for a, b, c in zip(lo, o, hi)]
         grids = np.meshgrid(*ranges, indexing="ij")
-        p = o + (np.stack([g.ravel() for g in grids], axis=1) + 0.5) * l0
-    else:  # hexagonal rows (2D): y = o + l0/2 + j dy, odd rows shifted by l0/2
-        dy = l0 * math.sqrt(3.0) / 2.0
-        rows = np.arange(math.floor((lo[1] - o[1] - 0.5 * l0) / dy),
-                         math.ceil((hi[1] - o[1] - 0.5 * l0) / dy) + 1)
-        cols = np.arange(math.floor((lo[0] - o[0]) / l0) - 1, math.ceil((hi[0] - o[0]) / l0) + 1)
-        j, i = np.meshgrid(rows, cols, indexing="ij")
-        x = o[0] + 0.5 * l0 + 0.5 * l0 * (j % 2) + i * l0
-        y = o[1] + 0.5 * l0 + j * dy
-        p = np.stack([x.ravel(), y.ravel()], axis=1)
-    if clip is not None:
-        keep = np.all((p >= clip[0] - ON_SURFACE * l0) & (p <= clip[1] + ON_SURFACE * l0), axis=1)
-        p = p[keep]
-    return p[region.inside(p, ON_SURFACE * l0)]
+        return o + (np.stack([g.ravel() for g in grids], axis=1) + 0.5) * l0
+    # hexagonal rows (2D): y = o + l0/2 + j dy, odd rows shifted by l0/2
+    dy = l0 * math.sqrt(3.0) / 2.0
+    rows = np.arange(math.floor((lo[1] - o[1] - 0.5 * l0) / dy),
+                     math.ceil((hi[1] - o[1] - 0.5 * l0) / dy) + 1)
+    cols = np.arange(math.floor((lo[0] - o[0]) / l0) - 1, math.ceil((hi[0] - o[0]) / l0) + 1)
+    j, i = np.meshgrid(rows, cols, indexing="ij")
+    x = o[0] + 0.5 * l0 + 0.5 * l0 * (j % 2) + i * l0
+    y = o[1] + 0.5 * l0 + j * dy
+    return np.stack([x.ravel(), y.ravel()], axis=1)
+
+
+def matched_offset(phi: np.ndarray, cell: float, volume: float | None, l0: float) -> float:
+    """The offset delta of the surface, |delta| <= l0/2, for which the sites
+    with phi <= delta stand for the volume best: N(delta) cell closest to
+    `volume` (phi: the sites' signed distances). Each candidate lies half-way
+    between two distinct distances, so sites on one orbit of the lattice
+    stay together and round-off decides nothing. 0 without a volume."""
+    tol = ON_SURFACE * l0
+    if volume is None or not len(phi):
+        return tol
+    band = np.sort(phi[np.abs(phi) <= 0.5 * l0 + tol])
+    near = np.unique(band)
+    inside = int(np.count_nonzero(phi < -0.5 * l0 - tol))
+    best, best_err = tol, abs(np.count_nonzero(phi <= tol) * cell - volume)
+    # thresholds between consecutive distinct distances of the band (and its ends)
+    edges = np.concatenate([[-0.5 * l0], 0.5 * (near[1:] + near[:-1]), [0.5 * l0]]) \
+        if len(near) else np.array([])
+    for delta in edges:
+        n = inside + int(np.searchsorted(band, delta, side="right"))
+        err = abs(n * cell - volume)
+        if err < best_err - 1e-12 * volume or (abs(err - best_err) <= 1e-12 * volume
+                                               and abs(delta) < abs(best)):
+            best, best_err = float(delta), err
+    return best
+
+
+def lattice_sites(region: Region, origin: Sequence[float], l0: float, packing: str,
+                  match_volume: bool = False) -> tuple[np.ndarray, float]:
+    """(sites, delta): the sites of the case lattice inside `region` or on
+    its surface, and the offset delta of the surface used. match_volume:
+    the surface is moved by at most l0/2 so that the sites' cells hold the
+    region's exact volume as nearly as the lattice can (`matched_offset`);
+    else delta = 0 (within ON_SURFACE l0)."""
+    margin = 0.5 * l0 if match_volume else 0.0
+    p = lattice_candidates(region, origin, l0, packing, margin)
+    if not match_volume:
+        tol = ON_SURFACE * l0
+        return p[region.inside(p, tol)], tol
+    phi = region.signed_distance(p)
+    delta = matched_offset(phi, cell_volume(packing, l0, len(origin)), region.volume(), l0)
+    return p[phi <= delta], delta
