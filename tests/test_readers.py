@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from demps.checkpoint import list_checkpoints, read_checkpoint
-from demps.output import read_pvd, read_vtu
+from demps.output import read_pvd, read_pvd_static, read_vtu
 
 pytest.importorskip("demps._core")
 vtk = pytest.importorskip("vtk")
@@ -52,17 +52,25 @@ def test_vtk_reads_every_frame_with_its_points_arrays_and_time(mud_run):
     assert t.TestReadFile() and t.GetFileDataType() == "Collection"
     frames = read_pvd(mud_run / "particles.pvd")
     assert len(frames) == 76
+    # the 624 wall and dummy particles once, in the static file the .pvd
+    # lists beside every frame; each frame the 583 others (zlib-compressed)
+    static = _vtk_read(read_pvd_static(mud_run / "particles.pvd"))
+    assert static.GetNumberOfPoints() == static.GetNumberOfCells() == 624
+    assert set(np.unique(_arrays(static.GetPointData())["kind"])) == {1, 2}
     for time, path in frames[::15] + frames[-1:]:
         grid = _vtk_read(path)
-        ours = read_vtu(path)
-        assert grid.GetNumberOfPoints() == grid.GetNumberOfCells() == 1207
-        assert np.array_equal(vtk_to_numpy(grid.GetPoints().GetData()), ours.points)
+        ours = read_vtu(path)  # the frame and the static particles after it
+        assert grid.GetNumberOfPoints() == grid.GetNumberOfCells() == 583
+        assert np.array_equal(np.vstack([vtk_to_numpy(g.GetPoints().GetData())
+                                         for g in (grid, static)]), ours.points)
         arrays = _arrays(grid.GetPointData())
+        fixed = _arrays(static.GetPointData())
         assert sorted(arrays) == sorted(ours.point_data)
         for k, v in arrays.items():
-            assert np.array_equal(v, ours.point_data[k]), k
-        assert arrays["velocity"].shape == (1207, 3)
-        assert _arrays(grid.GetFieldData())["TimeValue"][0] == time
+            assert np.array_equal(np.concatenate([v, fixed[k]]), ours.point_data[k]), k
+        assert ours.point_data["velocity"].shape == (1207, 3)
+        fields = _arrays(grid.GetFieldData())
+        assert fields["TimeValue"][0] == time and fields["StaticPoints"][0] == 624
 
 
 def test_vtk_reads_the_contact_network(mud_run):

@@ -108,6 +108,8 @@ FLUID = {
         "tank": {"min": [0.0, 0.0], "max": [0.2, 0.2]},
         "block": [{"material": "water", "min": [0.0, 0.0], "max": [0.05, 0.05]}],
         "lump": [{"material": "water", "center": [0.15, 0.15], "side": 2}],
+        "shape": [{"type": "box", "material": "water", "center": [0.1, 0.05],
+                   "size": [0.03, 0.03]}],
     },
 }
 DEM = {**copy.deepcopy(FLUID), "case": {"name": "grains", "dim": 2, "framework": "dem"},

@@ -196,7 +196,7 @@ def test_a_full_disk_fails_the_run_naming_the_file_and_the_run_resumes_exactly(t
     ref, run = tmp_path / "ref", tmp_path / "run"
     case = load_case(ROOT / MUD).with_overrides(end=0.03)
     open_simulation(case.with_overrides(directory=str(ref))).run(quiet=True)
-    disk = _Disk(room=2_000_000)  # the frames and rows of about 8 output times
+    disk = _Disk(room=200_000)  # under half of the 460 kB the run writes (frames, rows, .pvd)
     for module in (demps.output, demps.rundir):
         monkeypatch.setattr(module, "open", disk.open, raising=False)
     with pytest.raises(OSError) as e:
