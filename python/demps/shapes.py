@@ -450,26 +450,24 @@ def lattice_candidates(region: Region, origin: Sequence[float], l0: float, packi
 def matched_offset(phi: np.ndarray, cell: float, volume: float | None, l0: float) -> float:
     """The offset delta of the surface, |delta| <= l0/2, for which the sites
     with phi <= delta stand for the volume best: N(delta) cell closest to
-    `volume` (phi: the sites' signed distances). Each candidate lies half-way
-    between two distinct distances, so sites on one orbit of the lattice
-    stay together and round-off decides nothing. 0 without a volume."""
+    `volume` (phi: the sites' signed distances; the smallest |delta| among
+    equals). Each candidate lies half-way between two distances more than
+    ON_SURFACE l0 apart, so the sites of one lattice orbit (equal distances
+    up to round-off) stay together and round-off decides nothing.
+    ON_SURFACE l0 (the plain inside test) without a volume."""
     tol = ON_SURFACE * l0
     if volume is None or not len(phi):
         return tol
     band = np.sort(phi[np.abs(phi) <= 0.5 * l0 + tol])
-    near = np.unique(band)
     inside = int(np.count_nonzero(phi < -0.5 * l0 - tol))
-    best, best_err = tol, abs(np.count_nonzero(phi <= tol) * cell - volume)
-    # thresholds between consecutive distinct distances of the band (and its ends)
-    edges = np.concatenate([[-0.5 * l0], 0.5 * (near[1:] + near[:-1]), [0.5 * l0]]) \
-        if len(near) else np.array([])
-    for delta in edges:
-        n = inside + int(np.searchsorted(band, delta, side="right"))
-        err = abs(n * cell - volume)
-        if err < best_err - 1e-12 * volume or (abs(err - best_err) <= 1e-12 * volume
-                                               and abs(delta) < abs(best)):
-            best, best_err = float(delta), err
-    return best
+    # thresholds: the plain test, and half-way across every gap between groups
+    gaps = np.flatnonzero(np.diff(band) > tol)
+    cuts = np.concatenate([[tol], 0.5 * (band[gaps] + band[gaps + 1])])
+    cuts = cuts[np.abs(cuts) <= 0.5 * l0]
+    counts = inside + np.searchsorted(band, cuts, side="right")
+    err = np.abs(counts * cell - volume)
+    best = np.flatnonzero(err <= err.min() + 1e-12 * volume)
+    return float(cuts[best[np.argmin(np.abs(cuts[best]))]])
 
 
 def lattice_sites(region: Region, origin: Sequence[float], l0: float, packing: str,
