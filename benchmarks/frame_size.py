@@ -2,7 +2,7 @@
 """Bytes per frame at about 12 000 particles (docs/validation.md, "Frame size").
 
 Builds the dam break (cases/dam_break.toml) at l0 = a/64 = 3.125 mm:
-8 192 water and 3 712 wall and dummy particles, 11 904 in all, runs it to
+8 192 water and 3 616 wall and dummy particles, 11 808 in all, runs it to
 `--time` (default 0.1 s, the column collapsing, so positions and fields are
 no longer a lattice), then writes that state as one frame with the default
 fields in each output form and prints the bytes of each:

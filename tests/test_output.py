@@ -255,7 +255,7 @@ class TankSim(StubSim):
     plus noise, random velocities and pressures), walls and dummies that
     stay put; kind as the core reports it."""
 
-    def __init__(self, n_fluid=8192, n_wall=3712, seed=1):
+    def __init__(self, n_fluid=8192, n_wall=3616, seed=1):
         rng = np.random.default_rng(seed)
         self.n, self.dim = n_fluid + n_wall, 2
         side = int(np.ceil(np.sqrt(n_fluid)))
@@ -331,7 +331,7 @@ def test_walls_every_frame(tmp_path):
 
 
 def test_frame_three_times_smaller_at_12k_particles(tmp_path):
-    """At the issue's 12k particles (8 192 moving, 3 712 walls and dummies,
+    """At the issue's 12k particles (8 192 moving, 3 616 walls and dummies,
     the dam break at l0 = a/64), the default frame is at most a third of the
     inline base64 frame of before: its raw data plus a third (base64), as
     the uncompressed every-frame file here holds the same raw data. The
