@@ -94,7 +94,8 @@ def test_a_case_by_name_with_or_without_toml(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert shipped.resolve_case("mud_drop") == shipped.cases_dir() / "mud_drop.toml"
     assert shipped.resolve_case("dam_break.toml") == shipped.cases_dir() / "dam_break.toml"
-    with pytest.raises(FileNotFoundError, match="nor the name of a shipped case: dam_break, "):
+    with pytest.raises(FileNotFoundError,
+                       match=r"nor the name of a shipped case: (\w+, )*dam_break, "):
         shipped.resolve_case("no_such_case")
     # a path is never taken for a name
     with pytest.raises(FileNotFoundError):

@@ -350,3 +350,17 @@ def test_region_primitives():
     ball = S.Ball((0.0, 0.0, 0.0), 2.0)
     assert ball.cut_volume(0.0) == pytest.approx(2.0 / 3.0 * math.pi)
     assert S.Ball((0.0, 0.0), 2.0).cut_volume(0.0) == pytest.approx(math.pi / 2)
+
+
+def test_hexagonal_packing_counts_its_own_cell():
+    """A hexagonal disk (2D) of D = 20 l0: each site stands for sqrt(3)/2 l0^2,
+    neighbours are l0 apart, the area within 1 %."""
+    case = load(case_2d({"type": "disk", "material": "water", "center": [0.2013, 0.1987],
+                         "diameter": 0.2, "packing": "hexagonal"}))
+    s = summary(case)
+    assert s["volume"] == pytest.approx(s["particles"] * math.sqrt(3) / 2 * L0 ** 2)
+    assert abs(s["volume_error"]) < 0.01, s
+    p = case.layout[0].positions
+    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
+    np.fill_diagonal(d, np.inf)
+    assert d.min() == pytest.approx(L0)

@@ -73,7 +73,8 @@ def refuse_unstable_dem(case: Case, core_sim: Any) -> None:
         return
     w = min(limits, key=lambda x: x["limit_dt"])  # the tighter one decides
     n = int(w["substeps"])
-    grains = sorted({s.material for s in (*case.blocks, *case.lumps) if case.is_solid(s.material)})
+    grains = sorted({s.material for s in (*case.blocks, *case.lumps, *case.shapes)
+                     if s.material is not None and case.is_solid(s.material)})
     constants = ", ".join(f"materials.{m}" for m in grains)
     expr, _, values = w["formula"].partition(" with ")
     raise CaseError(case.source, key, dt,
