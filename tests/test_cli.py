@@ -183,7 +183,8 @@ def test_missing_case_exits_2(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(
         "demps: error: case file not found: cases/no_such_case.toml (not a file, nor the name "
-        "of a shipped case: dam_break, ")
+        "of a shipped case: ")
+    assert "dam_break, " in err
     assert "`demps cases` lists them" in err
 
 

@@ -364,3 +364,62 @@ def test_hexagonal_packing_counts_its_own_cell():
     d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
     np.fill_diagonal(d, np.inf)
     assert d.min() == pytest.approx(L0)
+
+
+def test_wall_shapes_do_not_move():
+    refused(case_2d({"type": "tank", "material": "water", "level": 0.2},
+                    {"type": "disk", "wall": True, "center": [0.2, 0.1], "diameter": 0.1,
+                     "velocity": [1.0, 0.0]}),
+            r"geometry.shape\[1\].velocity = \[1.0, 0.0\]: a wall shape does not move")
+
+
+def test_run_header_run_json_and_info_state_the_volumes(tmp_path):
+    import json
+    import subprocess
+
+    pytest.importorskip("demps._core")
+    case = tmp_path / "c.toml"
+    case.write_text('''
+[case]
+dim = 2
+framework = "rigid"
+[particles]
+l0 = 0.01
+[time]
+end = 0.002
+dt = 5e-4
+[output]
+interval = 0.001
+[materials.water]
+density = 1000.0
+viscosity = 1e-6
+[materials.body]
+density = 500.0
+phase = "solid"
+[geometry.tank]
+min = [0.0, 0.0]
+max = [0.3, 0.3]
+[[geometry.shape]]
+type = "tank"
+material = "water"
+level = 0.15
+[[geometry.shape]]
+type = "disk"
+material = "body"
+center = [0.15, 0.15]
+diameter = 0.1
+''')
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "demps", "run", str(case), "--out", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("demps: geometry.shape[")]
+    assert len(lines) == 2 and "removed by geometry.shape[1]" in lines[0]
+    assert "disk (body)" in lines[1] and "exact (" in lines[1]
+    shapes = json.loads((out / "run.json").read_text())["shapes"]
+    assert [s["shape"] for s in shapes] == ["geometry.shape[0]", "geometry.shape[1]"]
+    assert shapes[1]["exact_volume"] == pytest.approx(math.pi * 0.05 ** 2)
+    info = subprocess.run([sys.executable, "-m", "demps", "info", str(out)],
+                          capture_output=True, text=True, timeout=60).stdout
+    assert "shapes       geometry.shape[0] tank (water)" in info
+    assert "             geometry.shape[1] disk (body)" in info

@@ -899,6 +899,10 @@ class _Loader:
                 raise self.error(f"{key}.rotation_axis", b["rotation_axis"],
                                  "is 3D only: a 2D rotation is about the normal of the plane")
             wall = v["wall"]
+            moving = [k for k in ("velocity", "spin") if k in b]
+            if wall and moving:
+                raise self.error(f"{key}.{moving[0]}", b[moving[0]],
+                                 "a wall shape does not move (moving walls are not built yet)")
             if wall and "material" in v:
                 raise self.error(f"{key}.material", v["material"],
                                  "a wall shape has no material (its particles take the first "

@@ -223,6 +223,12 @@ class Polygon(Region):
 
     def signed_distance(self, p):
         p = np.asarray(p, dtype=np.float64)
+        # points x edges arrays: in chunks, so a large fill stays in memory
+        step = max(1, 2_000_000 // len(self.vertices))
+        return np.concatenate([self._signed_distance(p[i:i + step])
+                               for i in range(0, len(p), step)] or [np.zeros(0)])
+
+    def _signed_distance(self, p):
         a = np.asarray(self.vertices, dtype=np.float64)
         b = np.roll(a, -1, axis=0)
         e = b - a
