@@ -423,3 +423,16 @@ diameter = 0.1
                           capture_output=True, text=True, timeout=60).stdout
     assert "shapes       geometry.shape[0] tank (water)" in info
     assert "             geometry.shape[1] disk (body)" in info
+
+
+def test_a_solid_shape_is_dem_grains_in_dem_mps():
+    """framework = "dem-mps": a solid shape's particles are DEM grains of
+    diameter l0 (the lattice spacing) in the water filled around them."""
+    d = case_2d({"type": "tank", "material": "water", "level": 0.1},
+                {"type": "disk", "material": "body", "center": [0.2, 0.1], "diameter": 0.06},
+                framework="dem-mps")
+    d["time"] = {"end": 0.01, "dt": 5e-5}
+    p = G.build_particles(load(d))
+    grains = p.kind == G.KIND_SOLID
+    assert grains.sum() == summary(load(d), 1)["particles"] > 0
+    np.testing.assert_array_equal(p.diameter[grains], L0)

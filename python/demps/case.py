@@ -13,10 +13,14 @@ Conventions (documented here because they change results):
 
 * A block or tank extent must be a whole number of l0 (error otherwise): a
   block [min, max] holds particles at min + (i + 1/2) l0, so a non-integer
-  width would leave a gap against a wall or another block.
+  width would leave a gap against a wall or another block. A
+  [[geometry.shape]] has any size: it is cut from the tank's lattice
+  (`demps.shapes`, `geometry.lay_out`), and wins over the blocks, lumps and
+  shapes before it.
 * The Courant check (fixed dt only) uses u_ref = sqrt(v0^2 + 2 |g| H), the
-  free-fall speed over the fluid height H = max over blocks of (block top -
-  tank floor), plus the largest initial block speed v0.
+  free-fall speed over the fluid height H = max over blocks, lumps and
+  shapes of (top - tank floor), plus the largest initial speed v0 (a
+  spinning shape's |v| + |omega| times half its bounding box's diagonal).
 * Relative output directories are relative to the working directory.
 """
 
@@ -1054,8 +1058,9 @@ class _Loader:
         a wall, naming neither shape. Each lump particle is taken as a disk
         (ball) of the lump's spacing a, as the tank check does: it may touch
         a block's face or another lump's particle, not reach into them.
-        Nothing in demps carves water around a solid; a solid in water is
-        built as water blocks around it (validation/solids.py does so)."""
+        Blocks and lumps carve nothing; a solid in water is built as water
+        blocks around it (validation/solids.py does so), or as a
+        [[geometry.shape]] after the water's block or shape, which carves it."""
         tol = _LATTICE_TOL * l0
         a = lump.spacing * l0
         pts = G.lump_positions(lump.center, lump.side, a)
@@ -1069,7 +1074,7 @@ class _Loader:
                     f"overlaps geometry.block[{j}] {_box(b.min, b.max)} in "
                     f"{_box(*_intersection(own, (b.min, b.max)))}; a lump may touch a block "
                     f"but not reach into it (to put a lump in water, split the water into "
-                    f"blocks around it)"))
+                    f"blocks around it; a [[geometry.shape]] carves blocks, but also lumps)"))
         for j, other in enumerate(lumps):
             b_ = other.spacing * l0
             reach = 0.5 * (a + b_) - tol
@@ -1234,7 +1239,8 @@ class _Loader:
                         f"overlaps geometry.block[{j}] {_box(other.min, other.max)} in "
                         f"{_box(*_intersection((lo, hi), (other.min, other.max)))}; blocks "
                         f"may touch but not overlap (to put one shape inside another, split "
-                        f"the outer one into blocks around it)")
+                        f"the outer one into blocks around it, or make the inner one a "
+                        f"[[geometry.shape]]: a shape carves the blocks before it)")
             vel = v.get("velocity", tuple([0.0] * self.dim))
             packing = v["packing"]
             if packing == "hexagonal" and self.dim != 2:
