@@ -16,7 +16,7 @@ set of points in its own (local) coordinates, placed by a rigid transform
 
 Primitives: `Box`, `Ball` (disk in 2D, sphere in 3D), `Cylinder` (3D),
 `Polygon` (2D), `Mesh` (3D, a closed triangle mesh through trimesh: its
-inside test and signed distance are trimesh's, `mesh.contains` and
+signed distance, and so its inside test, is trimesh's
 `trimesh.proximity.signed_distance`), and `Below`, a region cut at a level
 along the last (vertical) axis.
 
@@ -311,15 +311,15 @@ class Mesh(Region):
     dim = 3
 
     def inside(self, p, tol=0.0):
+        # trimesh's signed distance, whose sign is the closest face's normal
+        # (ray casting where that is ambiguous): measured 5x faster than
+        # Trimesh.contains (ray casting only) without embree
         p = np.asarray(p, dtype=np.float64)
-        if len(p) == 0:
-            return np.zeros(0, dtype=bool)
-        lo, hi = self.bounds()
-        if abs(tol) > 1e-6 * float(np.max(hi - lo)):  # an offset or gap: trimesh's distance
-            return self.signed_distance(p) <= tol
-        box = np.all((p >= lo - tol) & (p <= hi + tol), axis=1)
         out = np.zeros(len(p), dtype=bool)
-        out[box] = self.mesh.contains(p[box])
+        lo, hi = self.bounds()
+        box = np.flatnonzero(np.all((p >= lo - tol) & (p <= hi + tol), axis=1))
+        if len(box):
+            out[box] = self.signed_distance(p[box]) <= tol
         return out
 
     def signed_distance(self, p):
