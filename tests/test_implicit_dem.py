@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from demps.case import CaseError, load_case
+from demps.compare import impact_time, read_solid_metrics
 from demps.runner import run
 from demps import open_simulation
 
@@ -26,17 +27,27 @@ def _metrics_at(case, out_dir, t):
     return data[np.argmin(np.abs(data["time"] - t))]
 
 
+def _after_impact(case, out_dir, after):
+    """The solid_metrics.csv row nearest `after` s past the impact, the
+    impact found as `demps compare` finds it."""
+    run(open_simulation(case), out_dir=out_dir, progress=False, quiet=True)
+    rows = read_solid_metrics(out_dir)
+    t = impact_time(rows) + after
+    return min(rows, key=lambda r: abs(r["time"] - t))
+
+
 def test_one_implicit_step_per_mps_step_reproduces_the_explicit_mud_drop(tmp_path):
     """The shipped mud drop, 100 explicit sub-steps against one implicit
-    step per MPS step, at impact + 0.1 s (the issue's targets: broken bonds
-    within 10 %, width and thickness within 5 %). Measured: 61 and 63 broken
-    bonds, width 0.1880 and 0.1890 m, thickness 0.02082 and 0.02133 m."""
+    step per MPS step, at impact + 0.1 s as `demps compare` reads it (the
+    targets: broken bonds within 10 %, width and thickness within 5 %).
+    Measured at t = 0.248 s: 63 and 63 broken bonds, width 0.1970 and
+    0.2007 m, thickness 0.02085 and 0.02162 m (the pieces: 3 and 5; with 4
+    implicit steps per MPS step 3, docs/validation.md)."""
     explicit = load_case("cases/mud_drop.toml")
     implicit = dataclasses.replace(explicit, dem=dataclasses.replace(
         explicit.dem, integrator="implicit", substeps=1))
-    t = IMPACT + 0.1
-    a = _metrics_at(explicit, tmp_path / "explicit", t)
-    b = _metrics_at(implicit, tmp_path / "implicit", t)
+    a = _after_impact(explicit, tmp_path / "explicit", 0.1)
+    b = _after_impact(implicit, tmp_path / "implicit", 0.1)
     assert a["broken_bonds"] > 20, "the explicit run must break bonds for the test to mean much"
     assert abs(b["broken_bonds"] - a["broken_bonds"]) <= 0.1 * a["broken_bonds"]
     for key in ("width", "thickness"):

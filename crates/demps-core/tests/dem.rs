@@ -431,11 +431,11 @@ fn linear_and_angular_momentum_are_conserved_to_round_off() {
         assert!(dl < 1e-13, "explicit ΔL/L = {dl:e}");
     }
     // Implicit: Σ m v to round-off (each contact force acts on its pair
-    // with opposite signs); Σ (x × m v + I ω) only to first order in h:
-    // the step's displacement h((1 − γ) v₁ + γ v₂) is not parallel to v₂,
-    // and the contact normals are frozen over the step while the pairs
-    // turn. Measured ΔL/L after 0.02 s of this spinning, colliding set:
-    // 5.8e-4 (2D) and 1.3e-4 (3D) with 40 steps, 3.1e-4 (2D) with 80.
+    // with opposite signs); Σ (x × m v + I ω) not exactly (the scheme is
+    // not symplectic), and only about to first order through the many
+    // collisions of this set. Measured ΔL/L after 0.02 s: 1.0e-4 (2D) and
+    // 3.9e-5 (3D) with 40 steps, 4.8e-5 and 1.4e-5 with 80. The smooth case
+    // is `implicit_spinning_bonded_pair_keeps_its_angular_momentum`.
     for (coarse, fine) in [(momentum_is_conserved::<2>(Integrator::Implicit, 40), momentum_is_conserved::<2>(Integrator::Implicit, 80)), (momentum_is_conserved::<3>(Integrator::Implicit, 40), momentum_is_conserved::<3>(Integrator::Implicit, 80))] {
         eprintln!("implicit ΔL/L: {coarse:e} (40 steps), {fine:e} (80 steps)");
         assert!(coarse < 1e-3 && fine < 0.6 * coarse, "implicit ΔL/L = {coarse:e} with 40 steps, {fine:e} with 80");
@@ -704,4 +704,63 @@ fn implicit_paper_lump_is_stable_at_the_mps_step() {
         assert!(vmax < 1e-3, "dt {dt}: max speed {vmax} m/s");
         assert!(dmax < 0.01 * d, "dt {dt}: moved {dmax} m");
     }
+}
+
+/// A bonded pair spinning about its centre, no damping, one revolution
+/// per `per_rev` steps: (relative change of |L|, of the separation) after 20 revolutions.
+fn spinning_pair(integrator: Integrator, per_rev: f64) -> (f64, f64) {
+    let d = 0.01;
+    let omega = 20.0; // rad/s: 0.1 m/s tangential
+    let mut g = grains(&[Vector([-0.5 * d, 0.0]), Vector([0.5 * d, 0.0])], &[Vector([0.0, -0.5 * d * omega]), Vector([0.0, 0.5 * d * omega])], 0.5 * d, 0.265);
+    g.spin = vec![[0.0, 0.0, omega]; 2];
+    let mut mat = ContactMaterial::mud();
+    mat.normal_damping = 0.0;
+    mat.shear_damping = 0.0;
+    mat.normal_stiffness = 1e4;
+    mat.shear_stiffness = 1e3;
+    let mut p = params(1, Vector::zero());
+    p.integrator = integrator;
+    let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![mat], p).unwrap();
+    assert_eq!(dem.bond_touching(1e-6), 1);
+    let l0 = dem.momentum().1[2];
+    let dt = 2.0 * PI / omega / per_rev;
+    for _ in 0..(20.0 * per_rev) as usize {
+        if dem.step(dt).is_err() {
+            return (f64::NAN, f64::NAN);
+        }
+    }
+    let l1 = dem.momentum().1[2];
+    let sep = (dem.grains.pos[1] - dem.grains.pos[0]).norm();
+    ((l1 - l0) / l0, (sep - d) / d)
+}
+
+/// A bonded pair spinning about its centre (both grains turning with the
+/// line between them, ω = 20 rad/s, k_n = 1e4 N/m, no damping), 20 turns.
+/// The implicit step takes each contact's normal at the positions each
+/// stage reaches (iterated within the step, docs/physics.md §15.1); with
+/// the normal frozen at the start of the step the pair gained angular
+/// momentum at about π ωh per turn and flew apart. Measured: |ΔL|/L =
+/// 9.8e-4 at 320 steps per turn, 4.1e-3 at 160, 2.7e-2 at 80 (second
+/// order; ω_n h = 0.27, 0.54, 1.1), losing it (the scheme damps); the
+/// separation stays within 1 % of d, down to 20 steps per turn.
+#[test]
+fn implicit_spinning_bonded_pair_keeps_its_angular_momentum() {
+    let (fine, ds) = spinning_pair(Integrator::Implicit, 320.0);
+    assert!(fine.abs() < 2e-3 && ds.abs() < 0.015, "320 steps per turn: ΔL/L {fine:e}, Δsep/d {ds:e}");
+    let (coarse, ds) = spinning_pair(Integrator::Implicit, 160.0);
+    assert!(coarse.abs() < 1e-2 && ds.abs() < 0.015, "160 steps per turn: ΔL/L {coarse:e}, Δsep/d {ds:e}");
+    assert!(coarse.abs() > 3.0 * fine.abs(), "second order: {coarse:e} at 160, {fine:e} at 320 steps per turn");
+    let (_, ds) = spinning_pair(Integrator::Implicit, 20.0);
+    assert!(ds.abs() < 0.015, "20 steps per turn: Δsep/d {ds:e}");
+}
+
+#[test]
+#[ignore]
+fn spinning_pair_table() {
+    for per_rev in [20.0, 40.0, 80.0, 160.0, 320.0] {
+        let (dl, ds) = spinning_pair(Integrator::Implicit, per_rev);
+        eprintln!("implicit {per_rev} steps/rev: dL/L {dl:+.3e} dsep/d {ds:+.3e}");
+    }
+    let (dl, ds) = spinning_pair(Integrator::Explicit, 2000.0);
+    eprintln!("explicit 2000 steps/rev: dL/L {dl:+.3e} dsep/d {ds:+.3e}");
 }

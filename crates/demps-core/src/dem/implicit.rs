@@ -16,7 +16,7 @@
 //!   f = f₀ + A G δq,  A = w_s τ K + w_d C,
 //!
 //! with K = k_n nnᵀ + k_s (I − nnᵀ), C the same with η, τ = γ h, and the
-//! normal n and arms frozen at the start of the step. A stage is a
+//! normal n and arms fixed within a stage. A stage is a
 //! backward-Euler step of length τ from its start value δq̂:
 //!
 //!   (M + τ Gᵀ A G) δq = M δq̂ − τ Gᵀ f₀,
@@ -49,6 +49,12 @@
 //!   tangential force is μ f_n along its trial direction, with f_n from the
 //!   round before (lagged, so the system stays symmetric), until f_n
 //!   settles.
+//! - Each stage takes each pair's normal at the positions it reaches, and
+//!   adds to the overlap the part the linearisation along that normal
+//!   misses (the pair's turning); the positions come from the base motion,
+//!   then from each solve, and the step is solved again until they settle.
+//!   Frozen at the start of the step instead, a spinning bonded pair
+//!   gained angular momentum at about π ωh per turn and flew apart.
 //! - A bond whose accumulated normal displacement passes the break strain
 //!   (eq. 24) at the end of the step is broken and the step solved again
 //!   without it, as is a pair that was not expected to touch but overlaps
@@ -112,9 +118,21 @@ struct Link<const D: usize> {
     /// Contact force now (on i: −f), and the relative velocity of the stage.
     f: Vector<D>,
     u: Vector<D>,
+    /// The normal at the start of the step (`geo.normal` is the stage's).
+    n0: Vector<D>,
     /// Grain i of the pair, and the base relative velocity at the stage.
     i: usize,
     ub: Vector<D>,
+    /// The stage's correction of the overlap: geometric overlap at the
+    /// stage's positions − (s₀ + n·ΔX), what the linearisation along n
+    /// misses (the turning of the pair; ≤ 0).
+    c: f64,
+    /// Normal and correction of each stage, from the positions the last
+    /// solve of the step predicted (the start normal and 0 at first); the
+    /// tangential spring at the start, in the start's tangent plane.
+    ns: [Vector<D>; 2],
+    cs: [f64; 2],
+    es0: Vector<D>,
 }
 
 /// Buffers of the implicit step, kept between steps.
@@ -318,13 +336,21 @@ impl<const D: usize> Implicit<D> {
                 d2: Vector::zero(),
                 f: Vector::zero(),
                 u: Vector::zero(),
+                n0: geo.normal,
                 i: s.i as usize,
                 ub: Vector::zero(),
+                c: 0.0,
+                ns: [geo.normal; 2],
+                cs: [0.0; 2],
+                es0: if s.active { spring_s } else { Vector::zero() },
             });
         }
         let fixed: Vec<bool> = (0..n).map(|i| !g.mass[i].is_finite()).collect();
         let spin_fixed: Vec<bool> = (0..n).map(|i| !g.inertia[i].is_finite()).collect();
         let mut broken = vec![None; self.links.len()];
+        // The stages' normals from the base motion (the MPS path, or free
+        // flight): most of a step's turning, so that one solve mostly does.
+        self.geometric_corrections(g, &input.base, h, true);
         for _event in 0..MAX_EVENTS {
             // Stage 1 from δq₀, D̂ = 0.
             self.hat.0.clone_from(&self.dq0.0);
@@ -345,8 +371,10 @@ impl<const D: usize> Implicit<D> {
             }
             self.set_base(g, &input.base, h);
             self.stage(g, pairs, 2, tau, input.apply, &fixed, &spin_fixed)?;
+            // The geometry at the end of the step: the distance each pair
+            // really reaches, against the frozen normal's s₀ + n·ΔX.
+            let mut changed = self.geometric_corrections(g, &input.base, h, false);
             // Events at the end of the step: bonds past eq. (24), pairs that touch after all.
-            let mut changed = false;
             for (k, l) in self.links.iter_mut().enumerate() {
                 let dn = l.d2.dot(&l.geo.normal);
                 match l.mode {
@@ -376,7 +404,7 @@ impl<const D: usize> Implicit<D> {
         // The step's end: states, activity and output forces of every slot.
         for (k, (s, l)) in pairs.slots.iter_mut().zip(self.links.iter()).enumerate() {
             s.broke = broken[k];
-            let dn = l.d2.dot(&l.geo.normal);
+            let dn = l.d2.dot(&l.geo.normal) + l.c;
             let s_end = l.geo.overlap + dn;
             if l.mode == Mode::Apart || (!l.bonded && s_end <= 0.0) {
                 s.active = false;
@@ -385,7 +413,7 @@ impl<const D: usize> Implicit<D> {
             }
             let mut st = ContactState { key: s.state.key, spring_n: 0.0, spring_s: Vector::zero(), xi_n: end_xi(l), bonded: l.bonded };
             let (ks_factor, e_n0, e_s0) = spring_start(l);
-            let d_t = l.d2 - l.geo.normal * dn;
+            let d_t = l.d2 - l.geo.normal * l.d2.dot(&l.geo.normal);
             st.spring_n = e_n0 + l.law.kn * dn;
             st.spring_s = e_s0 + d_t * (l.law.ks * ks_factor);
             let f_n = l.f.dot(&l.geo.normal);
@@ -412,6 +440,68 @@ impl<const D: usize> Implicit<D> {
             out.dx[i] = (self.dq1.0[i] * (1.0 - GAMMA) + self.dq.0[i] * GAMMA) * h;
         }
         Ok(out)
+    }
+
+    /// Each link's normal and overlap correction at each stage, from the
+    /// positions the last solve predicts there (base motion plus δx); true
+    /// if one moved by more than 1e-6 (normal) or 1e-6 of the mean
+    /// diameter (correction), so that the step is solved again with them.
+    /// With `predict`, before the first solve: the positions of the base
+    /// motion alone, and its relative displacement for the contacts' D.
+    fn geometric_corrections(&mut self, g: &Grains<D>, base: &Base<D>, h: f64, predict: bool) -> bool {
+        let n = g.len();
+        let moved = |t: f64, dx: &dyn Fn(usize) -> Vector<D>| -> Vec<Vector<D>> {
+            (0..n)
+                .map(|i| {
+                    let b = match base {
+                        Base::Free { gravity } => {
+                            if g.mass[i].is_finite() {
+                                g.vel[i] * t + *gravity * (0.5 * t * t)
+                            } else {
+                                g.vel[i] * t
+                            }
+                        }
+                        Base::Carried { drift } => drift[i] * t,
+                    };
+                    b + dx(i)
+                })
+                .collect()
+        };
+        let (dq1, dq2) = (&self.dq1.0, &self.dq.0);
+        let at = [moved(GAMMA * h, &|i| dq1[i] * (GAMMA * h)), moved(h, &|i| (dq1[i] * (1.0 - GAMMA) + dq2[i] * GAMMA) * h)];
+        let mut changed = false;
+        for l in self.links.iter_mut() {
+            // Planes are flat: their normal is fixed and their overlap linear.
+            if l.mode == Mode::Apart || (l.j.is_none() && l.geo.arm_j == 0.0) {
+                continue;
+            }
+            let r0 = l.n0 * (l.geo.mean_diameter - l.geo.overlap);
+            for (stage, moved) in at.iter().enumerate() {
+                let rel = moved[l.i] - l.j.map_or(Vector::zero(), |j| moved[j]);
+                let r = r0 - rel;
+                let dist = r.norm();
+                if !(dist > 0.0) {
+                    continue;
+                }
+                let normal = r * (1.0 / dist);
+                // The spring sees n·D, D the contact points' relative
+                // displacement of the last solve (spin included).
+                let d = if predict {
+                    rel
+                } else if stage == 0 {
+                    l.d1
+                } else {
+                    l.d2
+                };
+                let c = (l.geo.mean_diameter - dist) - (l.geo.overlap + normal.dot(&d));
+                if (normal - l.ns[stage]).norm() > 1e-6 || (c - l.cs[stage]).abs() > 1e-6 * l.geo.mean_diameter {
+                    changed = true;
+                }
+                l.ns[stage] = normal;
+                l.cs[stage] = c;
+            }
+        }
+        changed
     }
 
     fn set_base(&mut self, g: &Grains<D>, base: &Base<D>, t: f64) {
@@ -461,11 +551,17 @@ impl<const D: usize> Implicit<D> {
         self.ops.resize(self.links.len(), Op::default());
         self.out.resize(self.links.len(), (Vector::zero(), [0.0; 3], [0.0; 3]));
         for round in 0..MAX_ROUNDS {
-            // Linearisation of every link (with, first, its base relative
-            // velocity at the stage), and its compact record.
+            // Linearisation of every link (with, first, its geometry at the
+            // stage and its base relative velocity there), and its compact
+            // record.
             let (bv, bw) = (&self.base_v, &self.base_w);
             any_mut2(&mut self.links, &mut self.ops, |_, l, op| {
                 if round == 0 {
+                    l.geo.normal = l.ns[which - 1];
+                    l.c = l.cs[which - 1];
+                    let mut e = l.es0;
+                    contact_law::tangential::accumulate(&mut e, &l.geo.normal, &Vector::zero(), 0.0, &l.law);
+                    l.spring_s = e;
                     l.ub = link_velocity(l.i, l, bv, bw);
                 }
                 let d_hat = l.d1 * extrapolate;
@@ -757,7 +853,7 @@ fn spring_start<const D: usize>(l: &Link<D>) -> (f64, f64, Vector<D>) {
 
 /// ξ_n at the end of the step.
 fn end_xi<const D: usize>(l: &Link<D>) -> f64 {
-    let dn = l.d2.dot(&l.geo.normal);
+    let dn = l.d2.dot(&l.geo.normal) + l.c;
     match l.mode {
         Mode::Fresh { .. } => l.geo.overlap + dn,
         _ => l.xi_n + dn,
@@ -790,7 +886,7 @@ fn linearise<const D: usize>(l: &mut Link<D>, which: usize, tau: f64, d_hat: &Ve
     let d = *d_hat + *ub * tau;
     let dn = d.dot(&n);
     let ubn = ub.dot(&n);
-    let f_n0 = ws * e_n0 + kn * dn + cn * ubn;
+    let f_n0 = ws * e_n0 + kn * (dn + l.c) + cn * ubn;
     let f_t0 = (e_s0 * ws) + (d - n * dn) * ks + (*ub - n * ubn) * cs;
     l.f0 = n * f_n0 + f_t0;
     if let Some((dir, cap)) = l.slide {
