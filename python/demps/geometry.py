@@ -316,29 +316,7 @@ def build_particles(case) -> Particles:
         diam.append(np.full(len(p), a))
         shape.append(np.full(len(p), s, dtype=np.int32))
 
-    t = case.tank
-    if t.surface_walls:
-        p, k = np.zeros((0, case.dim)), np.zeros(0, dtype=np.uint8)
-    else:
-        p, k = tank_particles(t.min, t.max, l0, t.wall_layers, t.dummy_layers, t.open_top)
-    pos.append(p)
-    vel.append(np.zeros_like(p))
-    kind.append(k)
-    mat.append(np.zeros(len(p), dtype=np.int32))
-    diam.append(np.full(len(p), l0))
-    shape.append(np.full(len(p), -1, dtype=np.int32))
-
-    material = np.concatenate(mat)
-    return Particles(
-        positions=np.ascontiguousarray(np.concatenate(pos)),
-        velocities=np.ascontiguousarray(np.concatenate(vel)),
-        kind=np.concatenate(kind),
-        material=material,
-        density=dens[material],
-        viscosity=visc[material],
-        diameter=np.concatenate(diam),
-        shape=np.concatenate(shape),
-    )
+    return _with_tank(case, dens, visc, pos, vel, kind, mat, diam, shape)
 
 
 def _build_with_shapes(case) -> Particles:
@@ -371,7 +349,13 @@ def _build_with_shapes(case) -> Particles:
             shape.append(np.full(len(p), s, dtype=np.int32))
         a = e.spacing * l0 if nb <= s < nb + len(case.lumps) else l0
         diam.append(np.full(len(p), a))
-    t = case.tank
+    return _with_tank(case, dens, visc, pos, vel, kind, mat, diam, shape)
+
+
+def _with_tank(case, dens, visc, pos, vel, kind, mat, diam, shape) -> Particles:
+    """The particles of the shapes gathered so far (lists of per-shape
+    arrays), the tank's wall and dummy particles appended, as Particles."""
+    t, l0 = case.tank, case.l0
     if t.surface_walls:
         p, k = np.zeros((0, case.dim)), np.zeros(0, dtype=np.uint8)
     else:

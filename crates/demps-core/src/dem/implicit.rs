@@ -408,7 +408,7 @@ impl<const D: usize> Implicit<D> {
             let s_end = l.geo.overlap + dn;
             if l.mode == Mode::Apart || (!l.bonded && s_end <= 0.0) {
                 s.active = false;
-                clear(s);
+                super::system::clear_output(s);
                 continue;
             }
             let mut st = ContactState { key: s.state.key, spring_n: 0.0, spring_s: Vector::zero(), xi_n: end_xi(l), bonded: l.bonded };
@@ -954,15 +954,6 @@ fn settle<const D: usize>(l: &mut Link<D>, which: usize, f_trial: &Vector<D>, d:
         l.f = n * f_n.max(0.0) + (l.f - n * f_n);
     }
     changed
-}
-
-fn clear<const D: usize>(s: &mut super::pairs::PairSlot<D>) {
-    s.force_i = Vector::zero();
-    s.torque_i = [0.0; 3];
-    s.torque_j = [0.0; 3];
-    s.f_n = 0.0;
-    s.f_s = 0.0;
-    s.strain = 0.0;
 }
 
 /// The partner grain of a slot, if any.

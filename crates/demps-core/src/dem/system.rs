@@ -732,7 +732,8 @@ fn slot_geometry<const D: usize>(s: &PairSlot<D>, g: &Grains<D>, walls: &WallDis
     }
 }
 
-fn clear_output<const D: usize>(s: &mut PairSlot<D>) {
+/// A slot that carries no force now.
+pub(super) fn clear_output<const D: usize>(s: &mut PairSlot<D>) {
     s.force_i = Vector::zero();
     s.torque_i = [0.0; 3];
     s.torque_j = [0.0; 3];
