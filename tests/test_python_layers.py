@@ -25,7 +25,7 @@ PKG = Path(__file__).resolve().parents[1] / "python" / "demps"
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     # core_keys: the core's key table, generated (demps.reference), imports nothing
     ("base", ("demps._version", "demps.native", "demps.progress", "demps.core_keys",
-              "demps.shipped")),
+              "demps.shipped", "demps.wavemaker")),
     ("declarations", ("demps.frameworks", "demps.params", "demps.shapes", "demps.case",
                       "demps.geometry",
                       "demps.reference")),
@@ -36,7 +36,8 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("analysis", ("demps.plot", "demps.figures", "demps.info", "demps.validation",
                   "demps.validation.dam_break", "demps.validation.hydrostatic",
                   "demps.validation.pressure", "demps.validation.pressure_noise",
-                  "demps.validation.solids", "demps.validation.suite")),
+                  "demps.validation.solids", "demps.validation.suite",
+                  "demps.validation.waves")),
     ("orchestration", ("demps.orchestrate", "demps.compare")),
     ("command line", ("demps.cli", "demps.__main__")),
     ("public API", ("demps",)),

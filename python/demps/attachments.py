@@ -16,6 +16,7 @@ import numpy as np
 from .case import Case, CaseError, round_down
 from .frameworks import Attachment
 from .geometry import KIND_FLUID, KIND_SOLID, KIND_WALL, Particles
+from . import wavemaker
 
 __all__ = ["ATTACH", "attach_dem", "attach_rigid", "dem_materials", "dem_params", "dem_walls",
            "bodies_sealed_on_walls", "dem_outer_step", "refuse_unstable_dem"]
@@ -101,10 +102,15 @@ def attach_dem(case: Case, p: Particles, core_sim: Any) -> int:
 
 
 def attach_rigid(case: Case, p: Particles, core_sim: Any) -> int:
-    """rigid: each solid block or lump one rigid body (no bonds)."""
+    """rigid: each solid block or lump one rigid body (no bonds); a block
+    with a prescribed motion follows it (`demps.wavemaker`)."""
     solid = p.kind == KIND_SOLID
+    shapes = np.unique(p.shape[solid])
+    motions = [wavemaker.core_motion(case.blocks[s].motion)
+               if s < len(case.blocks) and case.blocks[s].motion is not None else None
+               for s in shapes]
     core_sim.attach_rigid([np.flatnonzero(solid & (p.shape == s)).astype(np.uint32).tolist()
-                           for s in np.unique(p.shape[solid])])
+                           for s in shapes], motions)
     return 0
 
 

@@ -41,6 +41,7 @@ from . import frameworks as F
 from . import geometry as G
 from . import params as P
 from . import shapes as S
+from . import wavemaker
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -147,6 +148,17 @@ class Block:
     max: tuple[float, ...]
     velocity: tuple[float, ...]
     packing: str = "square"
+    #: A prescribed motion (`demps.wavemaker`), resolved: {"motion": kind,
+    #: and its keys}; None: the block moves with the water.
+    motion: dict | None = None
+
+
+def _declared_motion(motion: dict | None) -> dict:
+    """A block's motion as case keys (what `resolved` writes and a resume
+    reads back): the derived depth and a series' samples left out."""
+    if motion is None:
+        return {"motion": "none"}
+    return {k: v for k, v in motion.items() if k not in ("depth", "times", "values")}
 
 
 @dataclass(frozen=True)
@@ -477,7 +489,8 @@ class Case:
                          "dummy_layers": self.tank.dummy_layers,
                          "open_top": self.tank.open_top, "walls": self.tank.walls},
                 "block": [{"material": b.material, "min": list(b.min), "max": list(b.max),
-                           "velocity": list(b.velocity), "packing": b.packing}
+                           "velocity": list(b.velocity), "packing": b.packing,
+                           **_declared_motion(b.motion)}
                           for b in self.blocks],
                 "lump": [{"material": u.material, "center": list(u.center), "side": u.side,
                           "velocity": list(u.velocity), "spacing": u.spacing}
@@ -732,6 +745,7 @@ class _Loader:
                           "particles", "particles")["l0"]
         phys = self.section(self.table(d, "physics", "physics", False), "physics", "physics")
         gravity = phys.get("gravity", tuple([0.0] * (self.dim - 1) + [-9.81]))
+        self.g = math.sqrt(sum(x * x for x in gravity))
 
         time = self.time(self.table(d, "time", "time", True))
         out = self.section(self.table(d, "output", "output", False), "output", "output")
@@ -764,6 +778,11 @@ class _Loader:
             allowed = " or ".join(f'"{n}"' for n in sorted(F.DEM_SECTION))
             raise self.error("dem", dem_raw, f'applies to case.framework = {allowed} '
                              f'only (case.framework = "{framework}")')
+        for i, b in enumerate(blocks):
+            if b.motion is not None and framework != "rigid":
+                raise self.error(f"geometry.block[{i}].motion", b.motion["motion"],
+                                 f'a prescribed motion needs case.framework = "rigid" '
+                                 f'(case.framework = "{framework}")')
         if not spec.dry:
             materials = self.phases(spec, materials, blocks, lumps, shapes)
         dem = self.dem(dem_raw, materials, blocks, lumps) if spec.uses_dem else None
@@ -1246,8 +1265,58 @@ class _Loader:
             packing = v["packing"]
             if packing == "hexagonal" and self.dim != 2:
                 raise self.error(f"{key}.packing", packing, "hexagonal packing is 2D")
-            blocks.append(Block(v["material"], lo, hi, vel, packing))
+            blocks.append(Block(v["material"], lo, hi, vel, packing,
+                                self.block_motion(key, v, b, materials, tank, raw)))
         return tuple(blocks)
+
+    def block_motion(self, key: str, v: dict, raw: dict, materials: dict[str, Material],
+                     tank: Tank, all_blocks: list[dict]) -> dict | None:
+        """The resolved prescribed motion of block `key` (None without one):
+        the piston's amplitude from linear wavemaker theory, in the water
+        of the blocks before and after it (docs/physics.md §16.7)."""
+        kind = v["motion"]
+        if kind == "none":
+            return None
+        if materials[v["material"]].phase != "solid":
+            raise self.error(f"{key}.motion", kind, f"needs a solid material, not "
+                             f"{v['material']!r} (a {materials[v['material']].phase})")
+        need = {"piston": ("wave_height", "wave_period"), "sine": ("amplitude", "period"),
+                "series": ("motion_file",)}[kind]
+        for k in need:
+            if k not in raw:
+                raise self.error(f"{key}.{k}", None, f"required for motion = {kind!r}")
+        if kind == "series":
+            base = Path(self.source).parent if not self.source.startswith("<") else Path(".")
+            path = (base / raw["motion_file"]).resolve()
+            try:
+                times, values = wavemaker.read_series(path, self.dim)
+            except ValueError as e:
+                raise self.error(f"{key}.motion_file", raw["motion_file"], str(e)) from None
+            return {"motion": kind, "motion_file": str(path), "times": times, "values": values}
+        if kind == "sine":
+            amplitude, period = list(v["amplitude"]), v["period"]
+            if len(amplitude) != self.dim:
+                raise self.error(f"{key}.amplitude", amplitude, f"needs {self.dim} components")
+            out = {"motion": kind}
+        else:
+            period = v["wave_period"]
+            depth = self.still_depth(key, all_blocks, materials, tank)
+            a = wavemaker.piston_amplitude(v["wave_height"], period, depth, self.g)
+            amplitude = [a] + [0.0] * (self.dim - 1)
+            out = {"motion": kind, "wave_height": v["wave_height"], "wave_period": period,
+                   "depth": depth}
+        ramp = v.get("ramp", 2.0 * period)
+        return {**out, "amplitude": amplitude, "period": period, "ramp": ramp}
+
+    def still_depth(self, key: str, all_blocks: list[dict], materials: dict[str, Material],
+                    tank: Tank) -> float:
+        """The depth of the water a piston works in: the top of the liquid
+        blocks of the file above the tank floor."""
+        tops = [float(b["max"][-1]) for b in all_blocks
+                if b.get("material") in materials and materials[b["material"]].phase == "liquid"]
+        if not tops:
+            raise self.error(f"{key}.motion", "piston", "needs water: no liquid block in the case")
+        return max(tops) - tank.min[-1]
 
     def whole_l0(self, key: str, lo, hi, l0: float) -> None:
         for a in range(self.dim):

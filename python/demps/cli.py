@@ -178,12 +178,13 @@ def build_parser() -> argparse.ArgumentParser:
                                    "compare with analytic solutions or measurements, write figures "
                                    "to docs/figures and the tables into docs/validation.md.")
     v.add_argument("name", nargs="?",
-                   choices=("hydrostatic", "dam_break", "rest", "pressure", "pressure_noise", "solids", "all"),
+                   choices=(*suite.SECTIONS, "all"),
                    default="all", help="rest: the 2D tank at rest for 20 s (about 2 min); "
                                        "pressure: the wall sensors of Lobovsky et al. 2014; pressure_noise: "
                                        "the 2D still tank at two fixed time steps, every step sampled, "
                                        "one scheme variant at a time (about 10 min); solids: "
-                                       "Wu et al.'s (2014) falling and floating blocks (rigid)")
+                                       "Wu et al.'s (2014) falling and floating blocks (rigid); waves: "
+                                       "a piston wavemaker against linear theory (about 7 min)")
     v.add_argument("--schemes", default="paper,modern", metavar="A,B", help="schemes to run (default: paper,modern)")
     v.add_argument("--resolutions", default=None, metavar="N,M",
                    help="dam break: a/l0 values (default: 25,50,100); with `validate "

@@ -492,6 +492,30 @@ PARAMS: list[Param] = [
     Param("geometry.block", "packing", "str", None, "square", choices=("square", "hexagonal"),
           doc="Lattice of the block: square (the MPS lattice) or hexagonal (2D grains: rows "
               "l0 sqrt(3)/2 apart, every other row shifted by l0/2)."),
+    Param("geometry.block", "motion", "str", None, "none",
+          choices=("none", "piston", "sine", "series"),
+          doc="A prescribed motion of the block, a rigid body of a solid material (framework "
+              "rigid): it moves as told instead of with the water, without turning. piston: a "
+              "wavemaker along the first axis whose stroke linear wavemaker theory sets from "
+              "wave_height, wave_period and the water depth; sine: amplitude sin(2 pi t / "
+              "period); series: displacements read from motion_file. Both sine and piston start "
+              "over `ramp` seconds.",
+          equation="docs/physics.md §16.7"),
+    Param("geometry.block", "wave_height", "float", "m", Derived("required for motion = piston"),
+          range=POSITIVE, doc="motion = piston: the height H of the regular waves to make."),
+    Param("geometry.block", "wave_period", "float", "s", Derived("required for motion = piston"),
+          range=POSITIVE, doc="motion = piston: their period T (also the piston's)."),
+    Param("geometry.block", "amplitude", "vector", "m", Derived("required for motion = sine"),
+          doc="motion = sine: the displacement amplitude, one component per axis."),
+    Param("geometry.block", "period", "float", "s", Derived("required for motion = sine"),
+          range=POSITIVE, doc="motion = sine: its period."),
+    Param("geometry.block", "ramp", "float", "s", Derived("two periods"), range=NON_NEGATIVE,
+          doc="motion = piston or sine: the motion grows from rest over this time, by (1 - "
+              "cos(pi t / ramp))/2."),
+    Param("geometry.block", "motion_file", "str", None, Derived("required for motion = series"),
+          doc="motion = series: a CSV file (relative to the case file) with a header and "
+              "columns time, then one displacement per axis [s, m]; linear in between, held "
+              "after the last row."),
     # [[geometry.lump]]
     Param("geometry.lump", "material", "str", None, REQUIRED,
           doc="Name of a [materials.<name>] table."),

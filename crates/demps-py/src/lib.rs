@@ -3,7 +3,7 @@
 //! The time loop stays in Rust; Python sees the state between `advance` calls.
 
 use demps_core::params::{DefaultFrom, Key, Type, Value};
-use demps_core::framework::{DemCoupling, RigidBodies};
+use demps_core::framework::{DemCoupling, Motion, RigidBodies};
 use demps_core::probes::Probe;
 use demps_core::{Kind, Params, PhaseTimes, Particles, Scheme, Simulation as Sim, StepStats, Vector};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyArrayMethods};
@@ -63,6 +63,24 @@ pub(crate) fn get<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &
             PyValueError::new_err(format!("params.{key}: {e}"))
         }),
     }
+}
+
+/// A prescribed motion from its dict (`attach_rigid`).
+fn motion<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Motion<D>> {
+    let kind: String = req(d, "kind")?;
+    let vec = |v: Vec<f64>, what: &str| -> PyResult<Vector<D>> {
+        <[f64; D]>::try_from(v.as_slice()).map(Vector).map_err(|_| PyValueError::new_err(format!("motion.{what}: needs {D} components")))
+    };
+    let m = match kind.as_str() {
+        "sine" => Motion::Sine { amplitude: vec(req(d, "amplitude")?, "amplitude")?, period: req(d, "period")?, ramp: req(d, "ramp")? },
+        "series" => {
+            let values: Vec<Vec<f64>> = req(d, "values")?;
+            Motion::Series { times: req(d, "times")?, values: values.into_iter().map(|v| vec(v, "values")).collect::<PyResult<_>>()? }
+        }
+        other => return Err(PyValueError::new_err(format!("motion.kind = {other:?}: must be \"sine\" or \"series\""))),
+    };
+    m.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(m)
 }
 
 pub(crate) fn req<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
@@ -408,11 +426,20 @@ impl Simulation {
     }
 
     /// Rigid bodies, each a list of particle ids: the rigid framework.
-    fn attach_rigid(&mut self, bodies: Vec<Vec<u32>>) -> PyResult<()> {
+    /// `motions`: per body None (it moves with the water) or a prescribed
+    /// motion, {"kind": "sine", "amplitude": [..], "period": T, "ramp": t}
+    /// or {"kind": "series", "times": [..], "values": [[..], ..]}.
+    #[pyo3(signature = (bodies, motions=None))]
+    fn attach_rigid(&mut self, bodies: Vec<Vec<u32>>, motions: Option<Vec<Option<Bound<'_, PyDict>>>>) -> PyResult<()> {
         on_dim!(&mut self.inner, s => {
             let index = storage_index(s);
             let groups = bodies.iter().map(|b| b.iter().map(|&id| index.get(id as usize).copied().ok_or_else(|| PyValueError::new_err(format!("rigid.bodies: no particle {id}")))).collect::<PyResult<Vec<u32>>>()).collect::<PyResult<Vec<_>>>()?;
-            let b = RigidBodies::new(groups, &s.particles).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            let mut b = RigidBodies::new(groups, &s.particles).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            for (k, m) in motions.unwrap_or_default().into_iter().enumerate() {
+                let Some(m) = m else { continue };
+                let body = b.bodies.get_mut(k).ok_or_else(|| PyValueError::new_err(format!("motion of body {k}: there are {} bodies", bodies.len())))?;
+                body.motion = Some(motion(&m)?);
+            }
             s.set_solids(b);
             Ok(())
         })

@@ -28,12 +28,12 @@ from ..case import Case, CaseError, load_case
 from ..geometry import build_particles
 from ..progress import Overall
 from ..shipped import case_path
-from . import dam_break, hydrostatic, pressure, pressure_noise, solids
+from . import dam_break, hydrostatic, pressure, pressure_noise, solids, waves
 
 __all__ = ["SECTIONS", "Job", "Section", "plan", "cost", "run"]
 
 #: The sections in the order `demps validate all` runs them.
-SECTIONS = ("hydrostatic", "rest", "pressure_noise", "dam_break", "pressure", "solids")
+SECTIONS = ("hydrostatic", "rest", "pressure_noise", "dam_break", "pressure", "solids", "waves")
 
 
 @dataclass
@@ -211,6 +211,20 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
             dam_break.write_section(doc, "solids", solids.table(blocks))
             dam_break.write_section(doc, "lump_pressure", solids.lump_pressure_table(lumps))
         sections.append(Section("solids", jobs, finish))
+    if want("waves"):
+        case = load_case(shipped("piston_waves")).with_overrides(end=end)
+
+        def measure_waves(case=case):
+            res = waves.measure(case, **kw)
+            for name, x, h, period, _, _ in res.gauges:
+                print(f"demps: piston waves, {name} at x = {x:g} m: H {100 * h:.2f} cm "
+                      f"(theory {100 * res.height:.2f}), T {period:.4f} s (theory "
+                      f"{res.period:.4f})", flush=True)
+            return res
+        sections.append(Section("waves", [Job("waves: piston_waves", case, measure_waves)],
+                                lambda results: dam_break.write_section(doc, "waves",
+                                                                        waves.table(results))))
+
     return sections
 
 

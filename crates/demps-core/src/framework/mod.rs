@@ -28,7 +28,7 @@ pub mod dem_mps;
 pub mod rigid;
 
 pub use dem_mps::DemCoupling;
-pub use rigid::{RigidBodies, RigidBody};
+pub use rigid::{Motion, RigidBodies, RigidBody};
 
 use crate::boundary::SurfaceWalls;
 use crate::error::Result;

@@ -66,6 +66,74 @@ impl Orientation {
     }
 }
 
+/// A prescribed motion of a body's centroid (a wavemaker's piston, a body
+/// driven through the water): its displacement from where it was at t = 0
+/// and its velocity at each time. The body does not turn.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Motion<const D: usize> {
+    /// x(t) = r(t) a sin(2π t/T), ramped in over `ramp` seconds by
+    /// r(t) = (1 − cos(π t/ramp))/2 (r = 1 after), so that the motion
+    /// starts from rest without a jolt.
+    Sine { amplitude: Vector<D>, period: f64, ramp: f64 },
+    /// Displacements at increasing times, linear in between (the velocity
+    /// the slope), held at the ends.
+    Series { times: Vec<f64>, values: Vec<Vector<D>> },
+}
+
+impl<const D: usize> Motion<D> {
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Motion::Sine { amplitude, period, ramp } => {
+                if !(period.is_finite() && *period > 0.0) || !(ramp.is_finite() && *ramp >= 0.0) || !amplitude.is_finite() {
+                    return input_err("motion", format!("period {period} must be > 0, ramp {ramp} >= 0, amplitude finite"));
+                }
+            }
+            Motion::Series { times, values } => {
+                if times.len() < 2 || times.len() != values.len() {
+                    return input_err("motion", format!("{} times and {} displacements: need as many, at least 2", times.len(), values.len()));
+                }
+                if let Some(w) = times.windows(2).position(|w| !(w[1] > w[0])) {
+                    return input_err("motion", format!("times must increase: {} then {}", times[w], times[w + 1]));
+                }
+                if values.iter().any(|v| !v.is_finite()) || times.iter().any(|t| !t.is_finite()) {
+                    return input_err("motion", "a time or displacement is not finite");
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Displacement and velocity at time t.
+    pub fn at(&self, t: f64) -> (Vector<D>, Vector<D>) {
+        match self {
+            Motion::Sine { amplitude, period, ramp } => {
+                let w = 2.0 * std::f64::consts::PI / period;
+                let (r, dr) = if *ramp > 0.0 && t < *ramp {
+                    let a = std::f64::consts::PI / ramp;
+                    (0.5 * (1.0 - (a * t).cos()), 0.5 * a * (a * t).sin())
+                } else {
+                    (1.0, 0.0)
+                };
+                let (sn, cs) = (w * t).sin_cos();
+                (*amplitude * (r * sn), *amplitude * (dr * sn + r * w * cs))
+            }
+            Motion::Series { times, values } => {
+                let n = times.len();
+                if t <= times[0] {
+                    return (values[0], Vector::zero());
+                }
+                if t >= times[n - 1] {
+                    return (values[n - 1], Vector::zero());
+                }
+                let k = times.partition_point(|&x| x <= t) - 1;
+                let f = (t - times[k]) / (times[k + 1] - times[k]);
+                let slope = (values[k + 1] - values[k]) * (1.0 / (times[k + 1] - times[k]));
+                (values[k] + (values[k + 1] - values[k]) * f, slope)
+            }
+        }
+    }
+}
+
 /// One body: its particles, their reference shape and its rigid state.
 #[derive(Clone, Debug)]
 pub struct RigidBody<const D: usize> {
@@ -88,6 +156,9 @@ pub struct RigidBody<const D: usize> {
     /// (not state); zero before the first.
     pub force: Vector<D>,
     pub torque: Spin,
+    /// A prescribed motion: the body follows it instead of the water (its
+    /// `force` is then the one the water and gravity would have given it).
+    pub motion: Option<Motion<D>>,
     /// Scratch of `after_step` (offsets, velocities), kept so that a step
     /// allocates nothing.
     q: Vec<Vector<D>>,
@@ -114,7 +185,7 @@ impl<const D: usize> RigidBody<D> {
         }
         let centroid = c * (1.0 / total);
         let reference: Vec<Vector<D>> = particles.iter().map(|&i| p.pos[i as usize] - centroid).collect();
-        let mut body = RigidBody { particles, reference, weight, centroid, orientation: Orientation::IDENTITY, velocity: Vector::zero(), spin: [0.0; 3], force: Vector::zero(), torque: [0.0; 3], q: vec![], u: vec![] };
+        let mut body = RigidBody { particles, reference, weight, centroid, orientation: Orientation::IDENTITY, velocity: Vector::zero(), spin: [0.0; 3], force: Vector::zero(), torque: [0.0; 3], motion: None, q: vec![], u: vec![] };
         if body.particles.len() > 1 && !inverse_inertia_exists::<D>(&body.offsets(), &body.weight) {
             return input_err("rigid.bodies", "the body's particles are collinear: its inertia cannot be inverted");
         }
@@ -163,30 +234,47 @@ impl<const D: usize> RigidBody<D> {
         angular_momentum(&q, &self.weight, &u, &self.velocity)
     }
 
-    /// The rigid projection of the step; `gravity` and the particle volume
-    /// `volume` give the body's force and torque (`force`, `torque`).
-    fn after_step(&mut self, p: &mut Particles<D>, dt: f64, gravity: Vector<D>, volume: f64) {
+    /// The rigid projection of the step from `time` to `time + dt`;
+    /// `gravity` and the particle volume `volume` give the body's force and
+    /// torque (`force`, `torque`). A body with a prescribed motion is then
+    /// put where the motion says, at its velocity, unturned.
+    fn after_step(&mut self, p: &mut Particles<D>, time: f64, dt: f64, gravity: Vector<D>, volume: f64) {
         let (mut q, mut u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
         self.offsets_into(&mut q);
         let (velocity_before, momentum_before) = (self.velocity, spin_times(&inertia(&q, &self.weight), &self.spin));
         u.clear();
         u.extend(self.particles.iter().map(|&i| p.vel[i as usize]));
         let (t, l) = self.momentum(&q, &u);
-        let w = angular_velocity(&q, &self.weight, &l);
-        self.centroid += t * dt;
-        self.orientation = self.orientation.turned(&w, dt);
-        self.offsets_into(&mut q);
-        // ω from L with the inertia of the new orientation (module docs).
-        let w = angular_velocity(&q, &self.weight, &l);
+        let mut w = angular_velocity(&q, &self.weight, &l);
+        let mut t_body = t;
+        if let Some(m) = &self.motion {
+            // The displacement increment of the step: exact, whatever the
+            // centroid was when the motion began.
+            let ((x0, _), (x1, v1)) = (m.at(time), m.at(time + dt));
+            self.centroid += x1 - x0;
+            t_body = v1;
+            w = [0.0; 3];
+        } else {
+            self.centroid += t * dt;
+            self.orientation = self.orientation.turned(&w, dt);
+            self.offsets_into(&mut q);
+            // ω from L with the inertia of the new orientation (module docs).
+            w = angular_velocity(&q, &self.weight, &l);
+        }
+        let (t_fluid, t) = (t, t_body);
         for (k, &i) in self.particles.iter().enumerate() {
             p.pos[i as usize] = self.centroid + q[k];
             p.vel[i as usize] = t + spin_cross(&w, &q[k]);
         }
+        let free = self.motion.is_none();
         self.velocity = t;
         self.spin = w;
         (self.q, self.u) = (q, u);
         let mass = self.mass_per_volume() * volume;
-        self.force = ((t - velocity_before) * (1.0 / dt) - gravity) * mass;
+        // A driven body: the force is what the step's water and gravity
+        // would have given it, from the velocity they left it with.
+        let t_force = if free { t } else { t_fluid };
+        self.force = ((t_force - velocity_before) * (1.0 / dt) - gravity) * mass;
         self.torque = std::array::from_fn(|a| (l[a] - momentum_before[a]) * volume / dt);
     }
 }
@@ -358,7 +446,7 @@ impl<const D: usize> SolidModel<D> for RigidBodies<D> {
     fn after_step(&mut self, s: &mut StepView<'_, D>) -> Result<()> {
         let volume = s.params.l0.powi(D as i32);
         for b in &mut self.bodies {
-            b.after_step(s.particles, s.dt, s.params.gravity, volume);
+            b.after_step(s.particles, s.time, s.dt, s.params.gravity, volume);
         }
         Ok(())
     }

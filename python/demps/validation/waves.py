@@ -1,0 +1,140 @@
+"""Regular waves from a piston wavemaker against linear wavemaker theory
+(`demps validate waves`; docs/validation.md, "Piston wavemaker").
+
+`cases/piston_waves.toml` drives a piston (docs/physics.md §16.7) for
+waves of height H and period T in water of depth h; the wave gauges read
+the free surface every step. Each gauge's record over a window that the
+ramp has left and the reflection from the far wall has not reached is
+fitted by least squares with a mean, the first and second harmonics and
+a free period; the wave height is the crest-to-trough height of that fit
+(it leaves out the gauge's step-to-step noise, the highest particle
+changing), the period the fitted one. Targets: height within 5 % of H,
+period within 1 % of T.
+"""
+
+from __future__ import annotations
+
+import math
+import time as clock
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..case import Case
+from ..progress import make_reporter, setup_stage
+from ..simulation import Simulation
+from ..wavemaker import wavenumber
+
+__all__ = ["WaveResult", "window", "fit", "measure", "table"]
+
+
+@dataclass
+class WaveResult:
+    case: str
+    l0: float
+    depth: float
+    height: float
+    period: float
+    kh: float
+    #: Per gauge: name, x, fitted height, period, second-harmonic amplitude, noise rms.
+    gauges: list[tuple[str, float, float, float, float, float]]
+    window: tuple[float, float]
+    wall_seconds: float
+
+
+def window(case: Case, paddle: int = 0) -> tuple[float, float]:
+    """(start, end) of the clean record: from the ramp's end plus the time
+    the waves take to reach the farthest gauge at the group velocity, to
+    the time their reflection from the far wall comes back to the nearest
+    gauge (or the run's end, if sooner)."""
+    m = case.blocks[paddle].motion
+    h, T = m["depth"], m["period"]
+    k = wavenumber(T, h)
+    c = 2 * math.pi / (k * T)
+    cg = 0.5 * c * (1 + 2 * k * h / math.sinh(2 * k * h))
+    x0 = case.blocks[paddle].max[0]
+    xs = [p.position[0] for p in case.probes if p.kind == "gauge"]
+    far_wall = case.tank.max[0]
+    start = m["ramp"] + (max(xs) - x0) / cg
+    end = min(case.time.end, (far_wall - x0) / cg + (far_wall - min(xs)) / cg)
+    return start, end
+
+
+def _harmonics(t: np.ndarray, eta: np.ndarray, period: float):
+    """The least-squares fit of a mean and two harmonics of `period`:
+    (coefficients, residual rms)."""
+    w = 2 * math.pi / period
+    a = np.column_stack([np.sin(w * t), np.cos(w * t), np.sin(2 * w * t), np.cos(2 * w * t),
+                         np.ones_like(t)])
+    c, *_ = np.linalg.lstsq(a, eta, rcond=None)
+    return c, float(np.sqrt(np.mean((a @ c - eta) ** 2)))
+
+
+def fit(t: np.ndarray, eta: np.ndarray, period: float) -> tuple[float, float, float, float]:
+    """(crest-to-trough height, period, second-harmonic amplitude, noise
+    rms) of a record by the two-harmonic least-squares fit, its period
+    the one within ±10 % of `period` that fits best (a scan, refined by
+    a parabola through the best three)."""
+    periods = np.linspace(0.9 * period, 1.1 * period, 401)
+    err = np.array([_harmonics(t, eta, p)[1] for p in periods])
+    k = int(np.clip(np.argmin(err), 1, len(periods) - 2))
+    y0, y1, y2 = err[k - 1:k + 2]
+    step = periods[1] - periods[0]
+    denom = y0 - 2 * y1 + y2
+    best = periods[k] + (0.5 * step * (y0 - y2) / denom if denom > 0 else 0.0)
+    c, noise = _harmonics(t, eta, best)
+    w = 2 * math.pi / best
+    s = np.linspace(0.0, best, 4001)
+    one = c[0] * np.sin(w * s) + c[1] * np.cos(w * s) + c[2] * np.sin(2 * w * s) + c[3] * np.cos(2 * w * s)
+    return float(np.ptp(one)), float(best), float(math.hypot(c[2], c[3])), noise
+
+
+def measure(case: Case, *, threads: int | None = None, quiet: bool = False) -> WaveResult:
+    """Run `case` (a piston in geometry.block[0], wave gauges) and fit its
+    gauges over the clean window."""
+    m = case.blocks[0].motion
+    start, end = window(case)
+    case = case.with_overrides(end=min(case.time.end, end + 0.05))
+    with setup_stage(case.name, case.estimated_particles, quiet=quiet):
+        sim = Simulation.from_case(case, threads=threads)
+    reporter = make_reporter(sim.time, case.time.end, quiet=quiet)
+    rows = []
+    t0 = clock.perf_counter()
+    t = 0.0
+    while t < case.time.end - 1e-12:
+        t = min(case.time.end, t + 0.05)
+        s = sim.advance(t)
+        reporter.update(sim.time, s, sim.step_count)
+        rows.append(sim.take_probe_rows())
+    reporter.close()
+    wall = clock.perf_counter() - t0
+    data = np.concatenate(rows)
+    cols = sim.probe_columns
+    time = data[:, 0]
+    sel = (time >= start) & (time <= end)
+    still = m["depth"] + case.tank.min[-1]
+    gauges = []
+    for k, probe in enumerate(case.probes):
+        if probe.kind != "gauge":
+            continue
+        eta = data[sel, cols.index(probe.name)] - still
+        gauges.append((probe.name, probe.position[0], *fit(time[sel], eta, m["period"])))
+    kh = wavenumber(m["period"], m["depth"]) * m["depth"]
+    return WaveResult(case.name, case.l0, m["depth"], m["wave_height"], m["period"], kh, gauges,
+                      (start, end), wall)
+
+
+def table(results: list[WaveResult]) -> str:
+    """The markdown table of docs/validation.md."""
+    lines = ["| case | l0 [m] | h [m] | kh | gauge | x [m] | window [s] | H (theory) [cm] | H [cm] | "
+             "gap | T (theory) [s] | T [s] | gap | 2nd harmonic [cm] | noise rms [cm] | run time [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        for name, x, h, period, a2, noise in r.gauges:
+            lines.append(
+                f"| {r.case} | {r.l0:g} | {r.depth:g} | {r.kh:.2f} | {name} | {x:g} | "
+                f"{r.window[0]:.2f}-{r.window[1]:.2f} | {100 * r.height:.2f} | {100 * h:.2f} | "
+                f"{100 * (h / r.height - 1):+.1f} % | {r.period:.3f} | {period:.4f} | "
+                f"{100 * (period / r.period - 1):+.2f} % | {100 * a2:.2f} | {100 * noise:.2f} | "
+                f"{r.wall_seconds:.0f} |")
+    return "\n".join(lines)
