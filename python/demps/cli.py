@@ -184,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
                                        "the 2D still tank at two fixed time steps, every step sampled, "
                                        "one scheme variant at a time (about 10 min); solids: "
                                        "Wu et al.'s (2014) falling and floating blocks (rigid); waves: "
-                                       "a piston wavemaker against linear theory (about 7 min)")
+                                       "a piston wavemaker against linear theory (about 3 min)")
     v.add_argument("--schemes", default="paper,modern", metavar="A,B", help="schemes to run (default: paper,modern)")
     v.add_argument("--resolutions", default=None, metavar="N,M",
                    help="dam break: a/l0 values (default: 25,50,100); with `validate "

@@ -520,4 +520,31 @@ mod tests {
             assert!((back[k] - w[k]).abs() < 1e-12, "{back:?}");
         }
     }
+
+    #[test]
+    fn a_sine_motion_starts_at_rest_and_its_velocity_is_its_slope() {
+        let m = Motion::<2>::Sine { amplitude: Vector([0.02, 0.0]), period: 1.0, ramp: 2.0 };
+        let (x0, v0) = m.at(0.0);
+        assert_eq!((x0[0], v0[0]), (0.0, 0.0));
+        for &t in &[0.3, 1.7, 1.999, 2.0, 2.001, 3.4] {
+            let h = 1e-6;
+            let slope = (m.at(t + h).0 - m.at(t - h).0) * (0.5 / h);
+            assert!((slope[0] - m.at(t).1[0]).abs() < 1e-7, "t = {t}");
+        }
+        // After the ramp: the plain sine.
+        assert!((m.at(2.25).0[0] - 0.02).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_series_motion_is_linear_between_its_samples_and_held_after() {
+        let m = Motion::<2>::Series { times: vec![0.0, 1.0, 3.0], values: vec![Vector([0.0, 0.0]), Vector([1.0, 2.0]), Vector([1.0, 0.0])] };
+        m.validate().unwrap();
+        let (x, v) = m.at(0.5);
+        assert_eq!((x.0, v.0), ([0.5, 1.0], [1.0, 2.0]));
+        let (x, v) = m.at(2.0);
+        assert_eq!((x.0, v.0), ([1.0, 1.0], [0.0, -1.0]));
+        assert_eq!(m.at(5.0), (Vector([1.0, 0.0]), Vector::zero()));
+        let bad = Motion::<2>::Series { times: vec![0.0, 0.0], values: vec![Vector::zero(); 2] };
+        assert!(bad.validate().is_err());
+    }
 }
