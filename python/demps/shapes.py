@@ -28,6 +28,7 @@ two touching shapes neither overlap nor leave a gap.
 
 from __future__ import annotations
 
+import abc
 import math
 from dataclasses import dataclass
 from typing import Sequence
@@ -44,8 +45,9 @@ ON_SURFACE = 1e-9
 MESH_INSTALL = "pip install 'demps[mesh]'"
 
 
-class Region:
-    """A closed region of space (see the module docstring)."""
+class Region(abc.ABC):
+    """A closed region of space (see the module docstring); each kind of
+    shape gives its signed distance, volume and bounds."""
 
     dim: int
 
@@ -53,14 +55,17 @@ class Region:
         """(N,) bool: the points within `tol` of the region (tol >= 0)."""
         return self.signed_distance(p) <= tol
 
+    @abc.abstractmethod
     def signed_distance(self, p: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        """(N,) signed distance of the points to the surface (< 0 inside)."""
 
+    @abc.abstractmethod
     def volume(self) -> float | None:
-        raise NotImplementedError
+        """The exact volume (area in 2D); None where there is no closed form."""
 
+    @abc.abstractmethod
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        raise NotImplementedError
+        """(lo, hi) corners of a box holding the region."""
 
     def cut_volume(self, level: float) -> float | None:
         """Exact volume of the part below `level` on the last axis (None:
