@@ -345,7 +345,16 @@ def test_courant_limit():
 def test_courant_limit_waived_when_adaptive():
     c = Case.from_dict(case_with(time={"end": 0.1, "dt": 3e-3, "adaptive": True},
                                  output__interval=0.01))
-    assert c.time.adaptive and c.time.dt_max == 3e-3
+    # no dt_max given: the steps may grow to the output interval, the
+    # stability limits decide (docs/case-reference.md, time.dt_max)
+    assert c.time.adaptive and c.time.dt_max == 0.01
+    c = Case.from_dict(case_with(time={"end": 0.1, "dt": 3e-3, "adaptive": True,
+                                       "dt_max": 4e-3}, output__interval=0.01))
+    assert c.time.dt_max == 4e-3
+    # an interval below the first step: dt_max is the step, not the interval
+    c = Case.from_dict(case_with(time={"end": 0.1, "dt": 3e-3, "adaptive": True},
+                                 output__interval=3e-3))
+    assert c.time.dt_max == 3e-3
 
 
 def test_adaptive_dt_outside_bounds():

@@ -154,6 +154,34 @@ def test_the_paper_constants_at_the_soft_mud_step_are_refused_before_anything_ru
     assert not out.exists()
 
 
+def test_adaptive_steps_stay_below_the_explicit_dem_limit():
+    # The paper's mud (k_n = 1e6 N/m, eta_n = 1e5 N s/m) in the mud drop,
+    # adaptive from a first step of 5e-5 s: the Courant number alone would
+    # let the steps grow to the output interval, but 100 sub-steps are
+    # stable only up to 100 x 2 m/(Z eta_n) = 8.83e-5 s (Z = 6). The steps
+    # reach that limit and stay under it, and the lump stays whole.
+    pytest.importorskip("demps._core")
+    import demps
+
+    d = load_case("cases/mud_drop.toml").resolved()
+    for k in ("normal_stiffness", "shear_stiffness", "normal_damping", "shear_damping"):
+        del d["materials"]["mud"][k]
+    d["time"].update(dt=5e-5, adaptive=True, end=0.03)
+    del d["time"]["dt_max"], d["time"]["dt_min"]
+    case = Case.from_dict(d, source=SRC)
+    assert case.time.dt_max == case.output.interval
+    sim = demps.open_simulation(case)
+    limit = 100 * 2 * case.materials["mud"].density * case.l0 ** 2 / (6 * 1e5)
+    assert limit == pytest.approx(8.83e-5, rel=1e-3)
+    steps = []
+    while sim.time < 0.01:
+        sim.advance(0.01, max_steps=1)
+        steps.append(sim.dt)
+    assert max(steps) <= limit * (1 + 1e-12)
+    assert max(steps) >= limit * (1 - 1e-12)  # the limit binds
+    assert len(sim.take_broken()["time"]) == 0
+
+
 def test_lump_drop_run_writes_contacts_and_broken_bonds(tmp_path):
     out = tmp_path / "run"
     r = subprocess.run([sys.executable, "-m", "demps", "run", "cases/dem_lump_drop.toml",

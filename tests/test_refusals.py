@@ -169,7 +169,8 @@ def test_a_derived_interval_under_the_step_says_where_it_came_from():
 
 
 def test_an_interval_under_the_adaptive_steps_largest_is_refused():
-    d = load_case("cases/dam_break.toml").resolved()  # adaptive, dt_max = 5e-4
+    d = load_case("cases/dam_break.toml").resolved()  # adaptive
+    d["time"]["dt_max"] = 5e-4
     d["output"]["interval"] = 1e-4
     msg = error_of(d)
     assert "output.interval = 0.0001: is shorter than time.dt_max = 0.0005 s" in msg

@@ -53,10 +53,11 @@ def dem_params(case: Case) -> dict[str, Any]:
 
 
 def dem_outer_step(case: Case) -> tuple[str, float]:
-    """The key and value of the longest step the DEM is sub-cycled over:
-    time.dt_max with adaptive steps, else time.dt."""
-    t = case.time
-    return ("time.dt_max", t.dt_max) if t.adaptive else ("time.dt", t.dt)
+    """The key and value of the step the DEM is first sub-cycled over,
+    time.dt. An adaptive run's later steps stay below the explicit limit
+    times dem.substeps by themselves (the core's step control), so only
+    the first one can be refused; the dry DEM steps by time.dt always."""
+    return ("time.dt", case.time.dt)
 
 
 def refuse_unstable_dem(case: Case, core_sim: Any) -> None:

@@ -896,8 +896,8 @@ class _Loader:
         gravity = phys.get("gravity", tuple([0.0] * (self.dim - 1) + [-9.81]))
         self.g = math.sqrt(sum(x * x for x in gravity))
 
-        time = self.time(self.table(d, "time", "time", True))
         out = self.section(self.table(d, "output", "output", False), "output", "output")
+        time = self.time(self.table(d, "time", "time", True), out.get("interval"))
         output = OutputSettings(
             interval=out.get("interval", time.end / 50.0),
             fields=out["fields"],
@@ -1337,12 +1337,19 @@ class _Loader:
                              "is 2D only: for w = re/r - 1 its kernel (3 - d) re/r^3 vanishes in 3D")
         return resolved
 
-    def time(self, raw: dict) -> TimeSettings:
+    def time(self, raw: dict, interval: float | None) -> TimeSettings:
+        """[time]; `interval` is output.interval if given. An adaptive step
+        is capped by default only by the output interval (the steps end on
+        the output times anyway): the stability limits the core applies
+        (Courant number, explicit viscosity, explicit DEM) decide it."""
         t = self.section(raw, "time", "time")
         dt = t["dt"]
+        if interval is None:
+            interval = t["end"] / 50.0
         ts = TimeSettings(end=t["end"], dt=dt, adaptive=t["adaptive"],
                           courant_max=t["courant_max"],
-                          dt_min=t.get("dt_min", dt / 1000.0), dt_max=t.get("dt_max", dt))
+                          dt_min=t.get("dt_min", dt / 1000.0),
+                          dt_max=t.get("dt_max", max(dt, interval) if t["adaptive"] else dt))
         if ts.dt_min > ts.dt_max:
             raise self.error("time.dt_min", ts.dt_min,
                              f"must be <= time.dt_max = {fmt_value(ts.dt_max)}")

@@ -402,8 +402,14 @@ PARAMS: list[Param] = [
           doc="Largest allowed Courant number dt u / l0."),
     _core_param("time", "dt_min", "s", derived=Derived("dt / 1000"), range=POSITIVE,
           doc="Smallest time step when adaptive."),
-    _core_param("time", "dt_max", "s", derived=Derived("dt"), range=POSITIVE,
-          doc="Largest time step when adaptive."),
+    _core_param("time", "dt_max", "s",
+                derived=Derived("output.interval when adaptive (at least dt), else dt"),
+                range=POSITIVE,
+          doc="Largest time step when adaptive. By default no cap below the output interval "
+              "(the steps end on the output times anyway): the limits the core applies each "
+              "step decide, the Courant number (courant_max), the explicit viscosity "
+              "0.2 l0^2/nu and, with explicit DEM sub-steps, their stability limit times "
+              "dem.substeps."),
     # [output]
     Param("output", "interval", "float", "s", Derived("time.end / 50"), range=POSITIVE,
           doc="Simulated time between frames (a frame is also written at t = 0 and at the end). "

@@ -86,9 +86,13 @@ def _base(name: str, scheme: str, l0: float, depth: float, end: float, solid: di
         "case": {"name": name, "dim": 2, "framework": "rigid"},
         "scheme": {"name": scheme},
         "particles": {"l0": l0},
-        # the Courant limit of the case loader with the still-water head
-        "time": {"end": end, "dt": 0.2 * l0 / math.sqrt(2 * 9.81 * depth), "adaptive": True,
-                 "courant_max": 0.2},
+        # the Courant limit of the case loader with the still-water head, as
+        # the largest step too: the blocks' motion depends on the step (the
+        # floating block rises 11 % sooner when the step may grow to the
+        # Courant limit of its own speed; docs/validation.md, "Time step"),
+        # so the tables are measured at this one
+        "time": {"end": end, "dt": (dt := 0.2 * l0 / math.sqrt(2 * 9.81 * depth)),
+                 "dt_max": dt, "adaptive": True, "courant_max": 0.2},
         "output": {"interval": 0.01},
         "materials": {"water": {"density": 1000.0, "viscosity": 1.0e-6}, "block": solid},
     }

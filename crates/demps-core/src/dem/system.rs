@@ -588,28 +588,38 @@ impl<const D: usize> Dem<D> {
         (0..self.grains.len()).map(|i| self.pairs.active_count(i)).collect()
     }
 
-    /// The explicit limits that a sub-step `dt` exceeds (docs/physics.md §15): the
-    /// spring, δt < 2√(m/k_n), and the dashpot, δt < 2m/(Z η_n), with m the
-    /// smallest grain mass and Z the largest coordination number now (at
-    /// least 1). Each warning says by how much and how many sub-steps would do.
-    /// The implicit integrator has no such limit.
-    pub fn stability_warnings(&self, dt: f64) -> Vec<StabilityWarning> {
+    /// The explicit stability limits of a sub-step (docs/physics.md §15),
+    /// the spring, δt < 2√(m/k_n), and the dashpot, δt < 2m/(Z η_n), with m
+    /// the smallest grain mass and Z the largest coordination number now (at
+    /// least 1): each as (name, limit, formula with its values). None for
+    /// the implicit integrator, which has no such limit, or without grains.
+    fn explicit_limits(&self) -> Option<[(&'static str, f64, String); 2]> {
         if self.params.integrator == Integrator::Implicit {
-            return vec![];
+            return None;
         }
         let g = &self.grains;
         let m = g.mass.iter().cloned().filter(|m| m.is_finite()).fold(f64::INFINITY, f64::min);
         if !m.is_finite() {
-            return vec![];
+            return None;
         }
         let used = |k: usize| g.material.iter().any(|&x| x as usize == k);
         let (kn, eta) = self.materials.iter().enumerate().filter(|(k, _)| used(*k)).fold((0.0f64, 0.0f64), |(a, b), (_, mat)| (a.max(mat.normal_stiffness), b.max(mat.normal_damping)));
         let z = self.coordination().into_iter().max().unwrap_or(0).max(1) as f64;
-        let mut out = vec![];
         let spring = 2.0 * (m / kn).sqrt();
         let dashpot = if eta > 0.0 { 2.0 * m / (z * eta) } else { f64::INFINITY };
+        Some([
+            ("spring", spring, format!("2 sqrt(m/k_n) with m = {m:.4e} kg, k_n = {kn:.3e} N/m")),
+            ("dashpot", dashpot, format!("2 m/(Z eta_n) with m = {m:.4e} kg, Z = {z}, eta_n = {eta:.3e} N s/m")),
+        ])
+    }
+
+    /// The explicit limits that a sub-step `dt` exceeds ([`Dem::explicit_limits`]);
+    /// each warning says by how much and how many sub-steps would do.
+    pub fn stability_warnings(&self, dt: f64) -> Vec<StabilityWarning> {
+        let Some(limits) = self.explicit_limits() else { return vec![] };
         let outer = self.params.substeps as f64;
-        for (limit, limit_dt, what) in [("spring", spring, format!("2 sqrt(m/k_n) with m = {m:.4e} kg, k_n = {kn:.3e} N/m")), ("dashpot", dashpot, format!("2 m/(Z eta_n) with m = {m:.4e} kg, Z = {z}, eta_n = {eta:.3e} N s/m"))] {
+        let mut out = vec![];
+        for (limit, limit_dt, what) in limits {
             if dt > limit_dt {
                 let need = (outer * dt / limit_dt).ceil();
                 out.push(StabilityWarning {
@@ -623,6 +633,13 @@ impl<const D: usize> Dem<D> {
             }
         }
         out
+    }
+
+    /// The longest step the DEM can be sub-cycled over: `substeps` times the
+    /// tighter explicit limit (infinite for the implicit integrator). An
+    /// adaptive run keeps its steps below it.
+    pub fn max_outer_dt(&self) -> f64 {
+        self.explicit_limits().map_or(f64::INFINITY, |l| self.params.substeps as f64 * l[0].1.min(l[1].1))
     }
 }
 

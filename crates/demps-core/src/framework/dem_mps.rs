@@ -79,6 +79,12 @@ impl<const D: usize> SolidModel<D> for DemCoupling<D> {
         self.last.contact_updates
     }
 
+    /// The explicit DEM's sub-steps stay below their stability limit
+    /// ([`Dem::max_outer_dt`], with the contacts of now).
+    fn max_dt(&self) -> f64 {
+        self.dem.max_outer_dt()
+    }
+
     fn renumber(&mut self, new_index: &[u32]) {
         self.particle.iter_mut().for_each(|i| *i = new_index[*i as usize]);
     }

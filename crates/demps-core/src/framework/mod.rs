@@ -133,6 +133,12 @@ pub trait SolidModel<const D: usize>: AsAny + Send + Sync {
         0
     }
 
+    /// The longest next step the model is stable at (explicit DEM sub-steps);
+    /// an adaptive Δt stays below it (`solver::timestep`).
+    fn max_dt(&self) -> f64 {
+        f64::INFINITY
+    }
+
     /// The particles were reordered: particle `old` is now at `new_index[old]`.
     fn renumber(&mut self, _new_index: &[u32]) {}
 

@@ -640,7 +640,8 @@ impl<const D: usize> Simulation<D> {
     /// `timestep::StepControl`.
     fn choose_next_dt(&mut self, s: &StepStats, fastest: usize) -> Result<()> {
         let t = &self.params.time;
-        let control = StepControl { time: t, l0: self.params.l0 };
+        let solid_max_dt = if t.adaptive { self.solids.max_dt() } else { f64::INFINITY };
+        let control = StepControl { time: t, l0: self.params.l0, solid_max_dt };
         // The explicit viscous limit binds only an explicit viscous term.
         let explicit = self.params.scheme.viscosity_solve == ViscositySolve::Explicit;
         let viscosity: &[f64] = if explicit { &self.particles.viscosity } else { &[] };

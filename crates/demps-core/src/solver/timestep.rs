@@ -1,5 +1,6 @@
 //! Δt control: a Courant check of a fixed step, or the next step limited
-//! by the Courant number and the explicit viscosity (adaptive).
+//! by the Courant number, the explicit viscosity and the solid model's own
+//! limit (adaptive).
 
 use crate::params::TimeParams;
 
@@ -7,6 +8,8 @@ use crate::params::TimeParams;
 pub(crate) struct StepControl<'a> {
     pub time: &'a TimeParams,
     pub l0: f64,
+    /// The solid model's longest stable step (`SolidModel::max_dt`).
+    pub solid_max_dt: f64,
 }
 
 /// The Courant number the run would need, above the limit.
@@ -26,7 +29,7 @@ impl StepControl<'_> {
             return Ok(dt_next);
         }
         let nu_max = viscosity.iter().cloned().fold(0.0, f64::max);
-        let mut dt = t.dt_max.min(1.2 * dt_next.max(dt_taken));
+        let mut dt = t.dt_max.min(1.2 * dt_next.max(dt_taken)).min(self.solid_max_dt);
         if max_speed > 0.0 {
             dt = dt.min(t.courant_max * l0 / max_speed);
         }
