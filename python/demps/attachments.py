@@ -102,10 +102,14 @@ def attach_dem(case: Case, p: Particles, core_sim: Any) -> int:
     walls = (np.flatnonzero(p.kind == KIND_WALL) if case.dem.wall_contacts
              else np.array([], dtype=np.int64))
     materials, wall_mat = dem_materials(case, int(p.material[grains[0]]))
-    return int(core_sim.attach_dem(grains.astype(np.uint32), 0.5 * p.diameter[grains],
-                                   p.material[grains].astype(np.uint16),
-                                   dem_walls(p, walls, wall_mat), materials, dem_params(case),
-                                   case.dem.bond_tolerance))
+    bonds = int(core_sim.attach_dem(grains.astype(np.uint32), 0.5 * p.diameter[grains],
+                                    p.material[grains].astype(np.uint16),
+                                    dem_walls(p, walls, wall_mat), materials, dem_params(case),
+                                    case.dem.bond_tolerance))
+    # The grains' spin felt by the water (docs/physics.md §16.8); off keeps
+    # the paper's model bit for bit.
+    core_sim.rotation_coupling = case.dem.rotation_coupling
+    return bonds
 
 
 def attach_rigid(case: Case, p: Particles, core_sim: Any) -> int:

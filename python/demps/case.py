@@ -298,6 +298,7 @@ class DemSettings:
     wall_contacts: bool
     wall_material: str | None
     max_overlap: float = 0.5
+    rotation_coupling: bool = False
 
 
 @dataclass(frozen=True)
@@ -573,7 +574,7 @@ class Case:
             d = self.dem
             out["dem"] = {"substeps": d.substeps, "integrator": d.integrator, "skin": d.skin,
                           "bond_tolerance": d.bond_tolerance, "wall_contacts": d.wall_contacts,
-                          "max_overlap": d.max_overlap,
+                          "max_overlap": d.max_overlap, "rotation_coupling": d.rotation_coupling,
                           **({} if d.wall_material is None else
                              {"wall_material": d.wall_material})}
         return out
@@ -1045,7 +1046,8 @@ class _Loader:
         return DemSettings(substeps=v["substeps"], integrator=v["integrator"], skin=v["skin"],
                            bond_tolerance=v["bond_tolerance"],
                            wall_contacts=v["wall_contacts"], wall_material=wall,
-                           max_overlap=v["max_overlap"])
+                           max_overlap=v["max_overlap"],
+                           rotation_coupling=v["rotation_coupling"])
 
     def shapes(self, geometry: dict, tank: Tank,
                materials: dict[str, Material]) -> tuple[Shape, ...]:

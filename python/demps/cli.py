@@ -7,7 +7,7 @@
     demps plot RUN --contacts [--times T1,T2,...]
     demps plot RUN --probes
     demps plot RUN --movie [--color ...] [--frames ...] [--fps N]
-    demps validate [hydrostatic|dam_break|rest|pressure|pressure_noise|solids|waves|rheology|all] [--schemes paper,modern] [--resolutions N,M] [--coarse] [--quiet]
+    demps validate [hydrostatic|dam_break|rest|pressure|pressure_noise|solids|waves|rheology|couette|sps|all] [--schemes paper,modern] [--resolutions N,M] [--coarse] [--quiet]
     demps sweep SWEEP [--out DIR] [--scheduler ADDRESS] [--workers N] [--threads N] [--sequential] [--quiet]
     demps calibrate CAL [--out DIR] [--scheduler ADDRESS] [--workers N] [--threads N] [--sequential] [--quiet]
     demps cases
@@ -42,7 +42,7 @@ from ._version import __version__
 from .calibrate import calibrate
 from .case import CaseError, load_case
 from .checkpoint import CheckpointError
-from .compare import AFTER_IMPACT, compare, format_table, impact_time, read_solid_metrics
+from .compare import AFTER_IMPACT, MODELS, compare, format_table, impact_time, read_solid_metrics
 from .figures import contacts_figure
 from .info import summary
 from .native import CoreNotBuiltError, available_cores, core_version, is_simulation_error
@@ -141,7 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("case", nargs="?", default=DEFAULT_CASE, metavar="CASE",
                    help=f"case file or shipped case name (default: {DEFAULT_CASE})")
     c.add_argument("--models", default=",".join(frameworks.COMPARED), metavar="A,B,...",
-                   help="frameworks to run, one row each (default: %(default)s)")
+                   help="frameworks to run, one row each, or dem-mps+spin (dem-mps with "
+                        "dem.rotation_coupling = true) (default: %(default)s)")
     c.add_argument("--out", metavar="DIR",
                    help="runs go to DIR/<framework>, the figure to DIR/fig2_compare.png "
                         "(default: runs/<case name>_compare)")
@@ -191,7 +192,10 @@ def build_parser() -> argparse.ArgumentParser:
                                        "Wu et al.'s (2014) falling and floating blocks (rigid); waves: "
                                        "a piston wavemaker against linear theory (about 3 min); rheology: "
                                        "plane Poiseuille flow of Bingham and power-law fluids "
-                                       "against the closed forms (seconds)")
+                                       "against the closed forms (seconds); couette: circular "
+                                       "Couette flow around a spun cylinder of grains, rotation "
+                                       "coupling on and off (seconds); sps: the SPS eddy "
+                                       "viscosity's exactness checks (seconds)")
     v.add_argument("--schemes", default="paper,modern", metavar="A,B", help="schemes to run (default: paper,modern)")
     v.add_argument("--resolutions", default=None, metavar="N,M",
                    help="dam break: a/l0 values (default: 25,50,100); with `validate "
@@ -328,10 +332,10 @@ def _cmd_resume(args) -> int:
 
 def _cmd_compare(args) -> int:
     models = [m.strip() for m in args.models.split(",") if m.strip()]
-    bad = [m for m in models if m not in frameworks.SOLID]
+    bad = [m for m in models if m not in MODELS]
     if bad or not models:
         raise CaseError("--models", None, args.models,
-                        f"must be a comma list of {', '.join(frameworks.SOLID)}")
+                        f"must be a comma list of {', '.join(MODELS)}")
     case = load_case(resolve_case(args.case)).with_overrides(end=args.end)
     out = Path(args.out) if args.out else Path("runs") / f"{case.name}_compare"
     result = compare(case, models, out, threads=args.threads, progress=not args.quiet,

@@ -29,11 +29,30 @@ from .orchestrate import open_simulation, run_case
 from .output import RunOutput
 from .progress import Overall, stage
 
-__all__ = ["AFTER_IMPACT", "impact_time", "predicted_impact", "check_end", "read_solid_metrics",
+__all__ = ["AFTER_IMPACT", "VARIANTS", "MODELS", "variant_case", "impact_time", "predicted_impact", "check_end", "read_solid_metrics",
            "metrics_at", "compare"]
 
 #: Columns of Fig. 2: seconds after impact.
 AFTER_IMPACT = (0.02, 0.04, 0.06, 0.08, 0.10)
+
+#: Rows that run a framework with case keys set: name -> (framework, keys).
+#: dem-mps+spin is dem-mps with the grains' spin felt by the water
+#: (dem.rotation_coupling, docs/physics.md §16.8; docs/validation.md says what
+#: it changes in the table).
+VARIANTS: dict[str, tuple[str, dict]] = {
+    "dem-mps+spin": ("dem-mps", {"dem.rotation_coupling": True}),
+}
+
+#: Every name `--models` takes: the frameworks with a solid phase, then the variants.
+MODELS = (*SOLID, *VARIANTS)
+
+
+def variant_case(case: Case, model: str, out: Path) -> Case:
+    """`case` as row `model` runs it, into `out`/`model`: a framework, or a
+    variant's framework with its keys."""
+    framework, keys = VARIANTS.get(model, (model, {}))
+    return case.with_overrides(framework=framework, keys=keys or None,
+                               directory=str(out / model))
 
 
 def read_solid_metrics(run_dir: str | Path) -> list[dict[str, float]]:
@@ -120,12 +139,12 @@ def metrics_at(rows: list[dict[str, float]], time: float) -> dict[str, float]:
 def compare(case: Case, models: Sequence[str], out: str | Path, *, threads: int | None = None,
             progress: bool = True, quiet: bool = False, figure: str | Path | None = None,
             end_given: bool = False) -> dict:
-    """Run `case` in each framework of `models`, draw Fig. 2 and return
+    """Run `case` in each framework or variant (`VARIANTS`) of `models`, draw Fig. 2 and return
     {"figure", "impact", "times", "runs": {model: dir}, "metrics": {model: [rows]},
     "wall_seconds": {model: s}}. An end before the first column is refused
     before anything runs (`check_end`)."""
     out = Path(out)
-    cases = {m: case.with_overrides(framework=m, directory=str(out / m)) for m in models}
+    cases = {m: variant_case(case, m, out) for m in models}
     check_end(case, given=end_given)
     for c in cases.values():
         if c.framework_spec.uses_dem:

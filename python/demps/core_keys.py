@@ -43,6 +43,9 @@ KEYS = [
     {'key': 'surface_condition', 'case_key': 'scheme.surface_condition', 'type': 'str', 'choices': ('particle', 'ghost'), 'default_from': 'preset', 'default': None},
     {'key': 'pair_density', 'case_key': 'scheme.pair_density', 'type': 'str', 'choices': ('arithmetic', 'harmonic'), 'default_from': 'preset', 'default': None},
     {'key': 'viscosity_solve', 'case_key': 'scheme.viscosity_solve', 'type': 'str', 'choices': ('explicit', 'implicit', 'auto'), 'default_from': 'preset', 'default': None},
+    {'key': 'turbulence', 'case_key': 'scheme.turbulence', 'type': 'str', 'choices': ('none', 'sps'), 'default_from': 'preset', 'default': None},
+    {'key': 'sps_smagorinsky', 'case_key': 'scheme.sps_smagorinsky', 'type': 'float', 'choices': None, 'default_from': 'preset', 'default': None},
+    {'key': 'sps_filter_width', 'case_key': 'scheme.sps_filter_width', 'type': 'float', 'choices': None, 'default_from': 'preset', 'default': None},
     {'key': 'reorder_interval', 'case_key': 'scheme.reorder_interval', 'type': 'int', 'choices': None, 'default_from': 'fixed', 'default': 0},
     {'key': 'domain_min', 'case_key': None, 'type': 'vector', 'choices': None, 'default_from': 'required', 'default': None},
     {'key': 'domain_max', 'case_key': None, 'type': 'vector', 'choices': None, 'default_from': 'required', 'default': None},
@@ -72,6 +75,9 @@ PRESETS = {
         'surface_condition': 'particle',
         'pair_density': 'arithmetic',
         'viscosity_solve': 'explicit',
+        'turbulence': 'none',
+        'sps_smagorinsky': 0.12,
+        'sps_filter_width': 1.0,
     },
     'modern': {
         're_number_density': 2.1,
@@ -94,5 +100,8 @@ PRESETS = {
         'surface_condition': 'ghost',
         'pair_density': 'arithmetic',
         'viscosity_solve': 'explicit',
+        'turbulence': 'none',
+        'sps_smagorinsky': 0.12,
+        'sps_filter_width': 1.0,
     },
 }

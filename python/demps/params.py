@@ -374,6 +374,17 @@ PARAMS: list[Param] = [
               "PCG with IC(0) or AMG) or auto (implicit in a step whose dt exceeds "
               "0.2 l0^2/nu_max, e.g. a Bingham material's apparent viscosity).",
           equation="docs/physics.md section 20.5"),
+    _core_param("scheme", "turbulence", None,
+          doc="Sub-particle-scale turbulence model: none, or sps (a Smagorinsky eddy viscosity "
+              "over the particle spacing, Gotoh, Shibahara & Sakai 2001, added to the viscosity "
+              "of every moving particle in every framework; wall particles carry none).",
+          equation="nu_t = (C_s Delta)^2 sqrt(2 e_ij e_ij) (docs/physics.md section 21)"),
+    _core_param("scheme", "sps_smagorinsky", None, range=NON_NEGATIVE,
+          doc="Smagorinsky constant C_s of the SPS eddy viscosity (scheme.turbulence = \"sps\").",
+          equation="nu_t = (C_s Delta)^2 sqrt(2 e_ij e_ij)"),
+    _core_param("scheme", "sps_filter_width", "l0", range=POSITIVE,
+          doc="Filter width Delta of the SPS eddy viscosity (scheme.turbulence = \"sps\").",
+          equation="nu_t = (C_s Delta)^2 sqrt(2 e_ij e_ij)"),
     _core_param("scheme", "reorder_interval", None, range=Range(lo=0),
           doc="Steps between two reorderings of the particle storage along a space-filling "
               "(Morton) curve, so that neighbours are near in memory; 0: never. Results "
@@ -692,6 +703,12 @@ PARAMS: list[Param] = [
               "diameter of its grains (the contacts are too soft or the step too long)."),
     Param("dem", "wall_contacts", "bool", None, True,
           doc="Grains touch the tank's wall particles as fixed disks of diameter l0."),
+    Param("dem", "rotation_coupling", "bool", None, False,
+          doc="The grains' spin is felt by the water: the viscous pair of a grain and a fluid "
+              "particle takes the grain's rigid velocity u + omega x r at the fluid particle, "
+              "and the fluid's torque on the grain turns it (implicit in omega). Off: the "
+              "paper's model, in which the water sees only the grains' translation.",
+          equation="docs/physics.md §16.8"),
     Param("dem", "wall_material", "str", None,
           Derived("the first grain material, without cohesion"),
           doc="Material whose constants the wall contacts use."),

@@ -29,6 +29,7 @@ pub mod scheme;
 pub mod solver;
 pub mod state;
 pub mod stepping;
+pub mod turbulence;
 pub mod vector;
 
 pub use error::{Error, Result};

@@ -4,6 +4,7 @@
 
 use demps_core::params::{DefaultFrom, Key, Type, Value};
 use demps_core::framework::{DemCoupling, Mixture, Motion, RigidBodies};
+use demps_core::framework::couette::Couette;
 use demps_core::rheology::channel::Channel;
 use demps_core::rheology::Rheology;
 use demps_core::probes::Probe;
@@ -481,6 +482,20 @@ impl Simulation {
         })
     }
 
+    /// Whether the grains' spin enters the viscous pairs with the fluid and
+    /// the fluid's torque spins them (dem-mps only; `dem.rotation_coupling`).
+    #[getter]
+    fn rotation_coupling(&self) -> PyResult<bool> {
+        on_dim!(&self.inner, s => Ok(coupling(s)?.rotation_coupling))
+    }
+    #[setter]
+    fn set_rotation_coupling(&mut self, on: bool) -> PyResult<()> {
+        on_dim!(&mut self.inner, s => {
+            coupling_mut(s)?.rotation_coupling = on;
+            Ok(())
+        })
+    }
+
     /// The DEM contact network now (see `DemSimulation.contacts`).
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         on_dim!(&self.inner, s => dem::contacts_dict(py, &coupling(s)?.dem))
@@ -729,6 +744,51 @@ fn channel_flow<'py>(py: Python<'py>, law: Bound<'py, PyDict>, half_width: f64, 
     Ok(d)
 }
 
+/// Steady circular Couette flow between a rotating cylinder of grains and
+/// a fixed outer wall (`demps_core::framework::couette`): {"l0", "r",
+/// "u_theta", "exact", "l2_error", "torque", "exact_torque", "spin_torque",
+/// "profile_torque", "wall_torque", "grains", "fluid", "steps"}.
+#[pyfunction]
+#[pyo3(signature = (inner_radius, outer_radius, gap_particles, omega, density, viscosity, rotation_coupling, scheme="modern", max_steps=200, tolerance=1e-9))]
+#[allow(clippy::too_many_arguments)]
+fn couette_flow<'py>(py: Python<'py>, inner_radius: f64, outer_radius: f64, gap_particles: usize, omega: f64, density: f64, viscosity: f64, rotation_coupling: bool, scheme: &str, max_steps: usize, tolerance: f64) -> PyResult<Bound<'py, PyDict>> {
+    let scheme = Scheme::by_name(scheme).ok_or_else(|| PyValueError::new_err(format!("scheme: unknown {scheme:?}")))?;
+    let c = Couette { inner_radius, outer_radius, gap_particles, omega, density, viscosity, rotation_coupling, max_steps, tolerance, scheme };
+    let r = py.detach(|| in_pool(|| c.solve())).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let d = PyDict::new(py);
+    d.set_item("l0", r.l0)?;
+    d.set_item("r", PyArray1::from_vec(py, r.r))?;
+    d.set_item("u_theta", PyArray1::from_vec(py, r.u_theta))?;
+    d.set_item("exact", PyArray1::from_vec(py, r.exact))?;
+    for (k, v) in [("l2_error", r.l2_error), ("torque", r.torque), ("exact_torque", r.exact_torque), ("spin_torque", r.spin_torque), ("profile_torque", r.profile_torque), ("wall_torque", r.wall_torque)] {
+        d.set_item(k, v)?;
+    }
+    d.set_item("grains", r.grains)?;
+    d.set_item("fluid", r.fluid)?;
+    d.set_item("steps", r.steps)?;
+    Ok(d)
+}
+
+/// The SPS eddy viscosity ν_t (`demps_core::turbulence`) of fluid
+/// particles at `positions` (N, dim) with `velocities` (N, dim), lattice
+/// spacing `l0`, gradient radius `re` [m], C_s and Δ [m].
+#[pyfunction]
+fn eddy_viscosity<'py>(py: Python<'py>, positions: PyReadonlyArray2<f64>, velocities: PyReadonlyArray2<f64>, l0: f64, re: f64, smagorinsky: f64, filter_width: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (x, u) = (positions.as_array(), velocities.as_array());
+    if x.dim() != u.dim() || !(x.ncols() == 2 || x.ncols() == 3) {
+        return Err(PyValueError::new_err(format!("eddy_viscosity: positions {:?} and velocities {:?} must both be (N, 2) or (N, 3)", x.dim(), u.dim())));
+    }
+    fn rows<const D: usize>(a: &numpy::ndarray::ArrayView2<f64>) -> Vec<Vector<D>> {
+        (0..a.nrows()).map(|i| Vector(std::array::from_fn(|k| a[[i, k]]))).collect()
+    }
+    let nu = if x.ncols() == 2 {
+        demps_core::turbulence::eddy_viscosity_of::<2>(rows(&x), rows(&u), l0, re, smagorinsky, filter_width)
+    } else {
+        demps_core::turbulence::eddy_viscosity_of::<3>(rows(&x), rows(&u), l0, re, smagorinsky, filter_width)
+    };
+    Ok(PyArray1::from_vec(py, nu))
+}
+
 #[pyfunction]
 fn threads() -> usize {
     in_pool(rayon::current_num_threads)
@@ -749,6 +809,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scheme_presets, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(channel_flow, m)?)?;
+    m.add_function(wrap_pyfunction!(couette_flow, m)?)?;
+    m.add_function(wrap_pyfunction!(eddy_viscosity, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     Ok(())
 }

@@ -2,7 +2,7 @@
 progress of the whole.
 
 Each section (hydrostatic, rest, pressure_noise, dam_break, pressure,
-solids, waves, rheology) is a list of sub-runs, one per shipped case variant (scheme,
+solids, waves, rheology, couette, sps) is a list of sub-runs, one per shipped case variant (scheme,
 resolution, time step, experiment), and a finish that draws its figures
 and rewrites its table in the markdown file. The sub-runs are planned
 first, so that the progress can say "sub-run 3 of 12" and an ETA for the
@@ -28,13 +28,14 @@ from ..case import Case, CaseError, load_case
 from ..geometry import build_particles
 from ..progress import Overall
 from ..shipped import case_path
-from . import dam_break, hydrostatic, pressure, pressure_noise, rheology, solids, waves
+from . import (couette, dam_break, hydrostatic, pressure, pressure_noise, rheology, solids,
+               turbulence, waves)
 
 __all__ = ["SECTIONS", "Job", "Section", "plan", "cost", "run"]
 
 #: The sections in the order `demps validate all` runs them.
 SECTIONS = ("hydrostatic", "rest", "pressure_noise", "dam_break", "pressure", "solids", "waves",
-            "rheology")
+            "rheology", "couette", "sps")
 
 
 @dataclass
@@ -265,6 +266,41 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
             rheology.plot(results, out)
             dam_break.write_section(doc, "rheology", rheology.table(results))
         sections.append(Section("rheology", jobs, finish))
+
+    if want("couette"):
+        jobs = []
+        for gap in couette.GAPS:
+            for on in (True, False):
+                def measure_couette(gap=gap, on=on):
+                    res = couette.measure(gap, on)
+                    print(f"demps: circular Couette, {gap} across, rotation coupling "
+                          f"{'on' if on else 'off'}: L2 error {100 * res.l2_error:.2f} %, torque "
+                          f"from the profile {100 * res.profile_torque_error:+.2f} %, on the "
+                          f"grains' pairs {100 * res.pair_torque_error:+.2f} %", flush=True)
+                    return res
+                # About 20 backward-Euler steps of the annulus.
+                jobs.append(Job(f"couette: {gap} across, coupling {'on' if on else 'off'}", None,
+                                measure_couette, weight=20.0 * 12.0 * gap * gap))
+
+        def finish_couette(results):
+            couette.plot(results, out)
+            dam_break.write_section(doc, "couette", couette.table(results))
+        sections.append(Section("couette", jobs, finish_couette))
+
+    if want("sps"):
+        jobs = []
+        for dim in (2, 3):
+            for flow in ("rotation", "translation", "shear"):
+                def measure_sps(dim=dim, flow=flow):
+                    res = turbulence.measure(dim, flow)
+                    print(f"demps: SPS eddy viscosity, {dim}D {flow}: max error "
+                          f"{res.max_error:.3g} m^2/s ({res.relative:.2g} of the shear's)",
+                          flush=True)
+                    return res
+                jobs.append(Job(f"sps: {dim}D {flow}", None, measure_sps,
+                                weight=float(11 ** dim)))
+        sections.append(Section("sps", jobs, lambda results: dam_break.write_section(
+            doc, "sps", turbulence.table(results))))
 
     return sections
 

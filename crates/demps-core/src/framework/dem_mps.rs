@@ -7,9 +7,16 @@
 //! ([`Dem::step_carried`]): the solid is advected once, and the contact
 //! force enters its momentum equation as f_col = F/V per unit volume. With
 //! no contact force acting, the result is the two-fluid step bit for bit.
+//!
+//! With `rotation_coupling` (`dem.rotation_coupling`) the grains' spin
+//! enters the viscous pairs with their fluid neighbours and the fluid's
+//! torque is returned to the DEM ([`super::grain_spin`], docs/physics.md
+//! §16.8); off, the paper's model, in which the water never feels the spin.
 
+use super::grain_spin::{grain_torques, spin_acceleration, spin_update, GrainTorque, SpinInput, NO_GRAIN};
 use super::{SolidModel, StepView};
 use crate::dem::{Dem, DemStats};
+use crate::mps::kernel::LatticeReference;
 use crate::error::{input_err, Result};
 use crate::particles::{Kind, Particles};
 use crate::state::{State, Values};
@@ -24,6 +31,14 @@ pub struct DemCoupling<const D: usize> {
     /// Contact forces act on the solids (false: the DEM term switched off,
     /// which makes the step the two-fluid one; the check of the coupling).
     pub apply_forces: bool,
+    /// The grains' spin enters the viscous pairs with the fluid and the
+    /// fluid's torque spins the grains (false: the paper's model).
+    pub rotation_coupling: bool,
+    /// The fluid's torque on each grain at r^n, u^n (rotation coupling).
+    pub torque: Vec<GrainTorque>,
+    grain_of: Vec<u32>,
+    /// (l0, Laplacian radius, 2d/(λ n0)) of the last step.
+    laplacian: Option<(f64, f64, f64)>,
     end: Vec<Vector<D>>,
     end_velocity: Vec<Vector<D>>,
 }
@@ -44,7 +59,50 @@ impl<const D: usize> DemCoupling<D> {
                 return input_err("dem.particles", format!("grain {g} is not at particle {i}"));
             }
         }
-        Ok(DemCoupling { dem, particle, last: DemStats::default(), apply_forces: true, end: vec![], end_velocity: vec![] })
+        Ok(DemCoupling { dem, particle, last: DemStats::default(), apply_forces: true, rotation_coupling: false, torque: vec![], grain_of: vec![], laplacian: None, end: vec![], end_velocity: vec![] })
+    }
+
+    /// 2d/(λ n0) of the Laplacian radius `re` at spacing `l0`, kept.
+    fn laplacian_coeff(&mut self, l0: f64, re: f64) -> f64 {
+        match self.laplacian {
+            Some((a, b, c)) if a == l0 && b == re => c,
+            _ => {
+                let c = LatticeReference::compute::<D>(l0, re).laplacian_coeff::<D>();
+                self.laplacian = Some((l0, re, c));
+                c
+            }
+        }
+    }
+
+    /// Rotation coupling at r^n, u^n: the spin part of the grain–fluid
+    /// viscous pairs into `acc` and the fluid's torque on every grain.
+    fn couple_rotation(&mut self, s: &mut StepView<'_, D>, acc: &mut [Vector<D>]) {
+        let l0 = s.params.l0;
+        let re = s.params.scheme.re_laplacian * l0;
+        let coeff = self.laplacian_coeff(l0, re);
+        let p = &*s.particles;
+        self.grain_of.clear();
+        self.grain_of.resize(p.len(), NO_GRAIN);
+        for (g, &i) in self.particle.iter().enumerate() {
+            self.grain_of[i as usize] = g as u32;
+        }
+        let g = &self.dem.grains;
+        let c = SpinInput {
+            pos: &p.pos,
+            vel: &p.vel,
+            kind: &p.kind,
+            density: &p.density,
+            viscosity: &p.viscosity,
+            nl: s.neighbours,
+            re,
+            coeff,
+            volume: l0.powi(D as i32),
+            grain_of: &self.grain_of,
+            spin: &g.spin,
+            particle: &self.particle,
+        };
+        spin_acceleration(&c, acc);
+        grain_torques(&c, &mut self.torque);
     }
 }
 
@@ -53,9 +111,26 @@ impl<const D: usize> SolidModel<D> for DemCoupling<D> {
         "dem"
     }
 
+    /// Rotation coupling only: the spin part of the grain–fluid viscous
+    /// pairs, explicit at r^n, u^n, ω^n.
+    fn add_acceleration(&mut self, s: &mut StepView<'_, D>, acc: &mut [Vector<D>]) -> Result<()> {
+        if self.rotation_coupling {
+            self.couple_rotation(s, acc);
+        }
+        Ok(())
+    }
+
     /// The grains start the step at r^n and are carried to the MPS step's
     /// end, with the contacts sub-cycled on top ([`Dem::step_carried`]).
+    /// With the rotation coupling the fluid's torque of hook 2 first turns
+    /// ω over the step (`grain_spin::spin_update`, implicit in ω).
     fn after_step(&mut self, s: &mut StepView<'_, D>) -> Result<()> {
+        if self.rotation_coupling && self.torque.len() == self.particle.len() {
+            let g = &mut self.dem.grains;
+            for (k, t) in self.torque.iter().enumerate() {
+                g.spin[k] = spin_update(&g.spin[k], t, g.inertia[k], s.dt);
+            }
+        }
         let (p, start) = (&mut *s.particles, s.start_pos);
         let g = &mut self.dem.grains;
         self.end.clear();

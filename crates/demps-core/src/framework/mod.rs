@@ -25,7 +25,9 @@
 //! the state ([`SolidModel::save_state`], after every other part).
 
 pub mod contact_film;
+pub mod couette;
 pub mod dem_mps;
+pub mod grain_spin;
 pub mod mixture;
 pub mod rigid;
 

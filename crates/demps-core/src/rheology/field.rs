@@ -34,12 +34,6 @@ impl<const D: usize> RheologyField<D> {
         RheologyField { laws, material_of_id, transpose_term, ..Default::default() }
     }
 
-    /// The law of the particle at storage index i.
-    #[inline]
-    fn law(&self, p: &Particles<D>, i: usize) -> &Rheology {
-        &self.laws[self.material_of_id[p.id[i] as usize] as usize]
-    }
-
     /// Any law is non-Newtonian (else the field does nothing).
     pub fn active(&self) -> bool {
         self.laws.iter().any(|l| *l != Rheology::Newtonian)
@@ -79,18 +73,42 @@ impl<const D: usize> RheologyField<D> {
         if !self.active() || !self.transpose_term {
             return;
         }
-        let mut grad_mu = std::mem::take(&mut self.grad_mu);
-        grad_mu.resize(p.len(), Vector::zero());
-        let mat = |i: usize| self.material_of_id[p.id[i] as usize];
-        let non_newtonian = |i: usize| *self.law(p, i) != Rheology::Newtonian;
+        let (laws, of_id) = (&self.laws, &self.material_of_id);
+        let mat = |i: usize| of_id[p.id[i] as usize];
+        let non_newtonian = |i: usize| laws[mat(i) as usize] != Rheology::Newtonian;
         let same = |i: usize, j: usize| p.kind[j].moves() && mat(i) == mat(j);
-        scalar_gradient(&p.pos, &p.kind, &self.mu, nl, re, n0, &self.correction, non_newtonian, same, &mut grad_mu);
-        let g = &self.gradient;
-        acc.par_iter_mut().enumerate().for_each(|(i, a)| {
-            if p.kind[i].moves() {
-                *a += transpose_acceleration(&g[i], grad_mu[i], p.density[i]);
-            }
-        });
-        self.grad_mu = grad_mu;
+        add_transpose_term(p, nl, re, n0, &self.correction, &self.gradient, &self.mu, non_newtonian, same, &mut self.grad_mu, acc);
     }
+}
+
+/// acc_i += (1/ρ_i)(∇u)ᵀ_i·∇μ_i, the part of ∇·(2 μ e) that the pairwise
+/// viscous term leaves out (module docs of `rheology`), for the moving
+/// particles `include(i)` says: ∇μ by the corrected gradient of
+/// `mps::strain_rate::scalar_gradient` over the neighbours `same(i, j)`
+/// (μ_j taken as μ_i elsewhere), `gradient` the velocity gradients and
+/// `correction` the matrices they were taken with. The one evaluation of
+/// this term: the rheology's apparent viscosity and the SPS eddy viscosity
+/// (`crate::turbulence`) both add it here. `grad_mu` is a work buffer.
+#[allow(clippy::too_many_arguments)]
+pub fn add_transpose_term<const D: usize>(
+    p: &Particles<D>,
+    nl: &NeighbourList<D>,
+    re: f64,
+    n0: f64,
+    correction: &[[Vector<D>; D]],
+    gradient: &[VelocityGradient<D>],
+    mu: &[f64],
+    include: impl Fn(usize) -> bool + Sync,
+    same: impl Fn(usize, usize) -> bool + Sync,
+    grad_mu: &mut Vec<Vector<D>>,
+    acc: &mut [Vector<D>],
+) {
+    grad_mu.resize(p.len(), Vector::zero());
+    scalar_gradient(&p.pos, &p.kind, mu, nl, re, n0, correction, include, same, grad_mu);
+    let grad_mu = &*grad_mu;
+    acc.par_iter_mut().enumerate().for_each(|(i, a)| {
+        if p.kind[i].moves() {
+            *a += transpose_acceleration(&gradient[i], grad_mu[i], p.density[i]);
+        }
+    });
 }

@@ -100,6 +100,16 @@ pub enum ViscositySolve {
     Auto,
 }
 
+/// The sub-particle-scale turbulence model (docs/physics.md §21).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Turbulence {
+    /// No model: the molecular viscosity alone.
+    None,
+    /// Smagorinsky eddy viscosity ν_t = (C_s Δ)² √(2 e:e) over the particle
+    /// spacing (Gotoh, Shibahara & Sakai 2001), added to ν.
+    Sps,
+}
+
 impl PairDensity {
     #[inline]
     pub fn of(self, rho_i: f64, rho_j: f64) -> f64 {
@@ -159,6 +169,12 @@ pub struct Scheme {
     pub pair_density: PairDensity,
     /// How the viscous term is taken in the explicit stage.
     pub viscosity_solve: ViscositySolve,
+    /// Sub-particle-scale turbulence model (`crate::turbulence`).
+    pub turbulence: Turbulence,
+    /// Smagorinsky constant C_s of the SPS eddy viscosity.
+    pub sps_smagorinsky: f64,
+    /// Filter width Δ of the SPS eddy viscosity, in units of l0.
+    pub sps_filter_width: f64,
 }
 
 impl Scheme {
@@ -190,6 +206,11 @@ impl Scheme {
             surface_condition: SurfaceCondition::Particle,
             pair_density: PairDensity::Arithmetic,
             viscosity_solve: ViscositySolve::Explicit,
+            // Off: the paper has no SPS model. C_s and Δ as in Gotoh et
+            // al. (2001) and DualSPHysics: 0.12 and the particle spacing.
+            turbulence: Turbulence::None,
+            sps_smagorinsky: 0.12,
+            sps_filter_width: 1.0,
         }
     }
 
@@ -263,6 +284,10 @@ impl Scheme {
         if !(self.source_time_scale >= 0.0 && self.source_time_scale.is_finite()) {
             return input_err("source_time_scale", format!("= {}: must be >= 0 (0: the time step)", self.source_time_scale));
         }
+        if !(self.sps_smagorinsky >= 0.0 && self.sps_smagorinsky.is_finite()) {
+            return input_err("sps_smagorinsky", format!("= {}: must be >= 0", self.sps_smagorinsky));
+        }
+        positive("sps_filter_width", self.sps_filter_width)?;
         if !(self.compressibility >= 0.0 && self.compressibility.is_finite()) {
             return input_err("compressibility", format!("= {}: must be >= 0", self.compressibility));
         }
@@ -327,6 +352,7 @@ named!(SurfaceTest { NumberDensity => "number_density", Asymmetry => "asymmetry"
 named!(SurfaceCondition { Particle => "particle", Ghost => "ghost" });
 named!(PairDensity { Arithmetic => "arithmetic", Harmonic => "harmonic" });
 named!(ViscositySolve { Explicit => "explicit", Implicit => "implicit", Auto => "auto" });
+named!(Turbulence { None => "none", Sps => "sps" });
 
 #[cfg(test)]
 mod pair_density_tests {

@@ -47,7 +47,8 @@ use crate::mps::ppe::LaplacianWeights;
 use crate::mps::viscous_solve::{ImplicitViscosity, ViscousInput};
 use crate::params::Params;
 use crate::particles::Particles;
-use crate::scheme::{Laplacian, SurfaceCondition, ViscositySolve};
+use crate::scheme::{Laplacian, SurfaceCondition, Turbulence, ViscositySolve};
+use crate::turbulence::EddyViscosity;
 use crate::vector::Vector;
 use neighbours::NeighbourCache;
 use pressure::{PressureInput, PressureSolver, Solved};
@@ -91,6 +92,8 @@ struct Workspace<const D: usize> {
     wall: Vec<WallTerms<D>>,
     /// The pressures the solid model gives for a second solve (NaN: unknown).
     given_p: Vec<f64>,
+    /// The SPS eddy viscosity at r^n, u^n and ν + ν_t (`scheme.turbulence`).
+    eddy: EddyViscosity<D>,
     /// Cluster labels and queue of the unanchored-cluster test (surface walls).
     cluster_label: Vec<u32>,
     cluster_queue: Vec<u32>,
@@ -410,13 +413,19 @@ impl<const D: usize> Simulation<D> {
     /// model's forces (hook 2) and gravity → u*, r*; then the neighbour
     /// list at r*. True if the list had to be rebuilt there.
     fn predict(&mut self, k: &Constants, dt: f64, sw: &mut Stopwatch) -> Result<bool> {
+        self.eddy_viscosity(k);
         let implicit = self.implicit_viscosity(k, dt);
+        let turbulent = self.turbulent();
         let ws = &mut self.ws;
         ws.acc.resize(self.particles.len(), Vector::zero());
+        let nu = if turbulent { &ws.eddy.effective[..] } else { &self.particles.viscosity[..] };
         if implicit {
             ws.acc.par_iter_mut().for_each(|a| *a = Vector::zero());
         } else {
-            phases::viscosity(&self.particles, &self.neighbours.list, k.re_l, k.lap_coeff, self.walls.as_ref(), self.solids.sets_viscosity(), &mut ws.acc);
+            phases::viscosity(&self.particles, nu, &self.neighbours.list, k.re_l, k.lap_coeff, self.walls.as_ref(), self.solids.sets_viscosity(), &mut ws.acc);
+        }
+        if turbulent {
+            ws.eddy.add_transpose_term(&self.particles, &self.neighbours.list, k.re_n, k.n0, &mut ws.acc);
         }
         sw.lap(Phase::Operators);
         let forces = self.solids.add_acceleration(&mut view(&mut self.particles, &self.neighbours, &ws.start, &self.params, self.walls.as_ref(), self.reference.n0, self.time, dt), &mut ws.acc);
@@ -431,7 +440,7 @@ impl<const D: usize> Simulation<D> {
                 kind: &p.kind,
                 body: &p.body,
                 density: &p.density,
-                viscosity: &p.viscosity,
+                viscosity: if turbulent { &ws.eddy.effective } else { &p.viscosity },
                 nl: &self.neighbours.list,
                 re: k.re_l,
                 coeff: k.lap_coeff,
@@ -460,6 +469,29 @@ impl<const D: usize> Simulation<D> {
         Ok(rebuilt)
     }
 
+    /// Whether the step adds the SPS eddy viscosity (`scheme.turbulence`).
+    fn turbulent(&self) -> bool {
+        self.params.scheme.turbulence == Turbulence::Sps
+    }
+
+    /// ν_t and ν + ν_t at r^n, u^n into `Workspace::eddy` (SPS only;
+    /// `crate::turbulence`), over the gradient radius.
+    fn eddy_viscosity(&mut self, k: &Constants) {
+        if self.turbulent() {
+            let s = &self.params.scheme;
+            self.ws.eddy.evaluate(&self.particles, &self.neighbours.list, k.re_n, k.n0, s.sps_smagorinsky, s.sps_filter_width * k.l0);
+        }
+    }
+
+    /// The viscosity the viscous term reads: ν, or ν + ν_t with SPS.
+    fn viscous_viscosity(&self) -> &[f64] {
+        if self.turbulent() {
+            &self.ws.eddy.effective
+        } else {
+            &self.particles.viscosity
+        }
+    }
+
     /// Whether this step takes the viscous term implicitly
     /// (`scheme.viscosity_solve`; auto: when Δt exceeds the explicit limit
     /// 0.2 l0²/ν_max of the moving particles at r^n).
@@ -468,8 +500,8 @@ impl<const D: usize> Simulation<D> {
             ViscositySolve::Explicit => false,
             ViscositySolve::Implicit => true,
             ViscositySolve::Auto => {
-                let p = &self.particles;
-                let nu_max = (0..p.len()).filter(|&i| p.kind[i].moves()).map(|i| p.viscosity[i]).fold(0.0, f64::max);
+                let (p, nu) = (&self.particles, self.viscous_viscosity());
+                let nu_max = (0..p.len()).filter(|&i| p.kind[i].moves()).map(|i| nu[i]).fold(0.0, f64::max);
                 dt * nu_max > 0.2 * k.l0 * k.l0
             }
         }
@@ -643,7 +675,7 @@ impl<const D: usize> Simulation<D> {
         let control = StepControl { time: t, l0: self.params.l0 };
         // The explicit viscous limit binds only an explicit viscous term.
         let explicit = self.params.scheme.viscosity_solve == ViscositySolve::Explicit;
-        let viscosity: &[f64] = if explicit { &self.particles.viscosity } else { &[] };
+        let viscosity: &[f64] = if explicit { self.viscous_viscosity() } else { &[] };
         match control.next_dt(self.dt, s.dt, s.max_speed, s.courant, viscosity) {
             Ok(dt) => {
                 self.dt = dt;

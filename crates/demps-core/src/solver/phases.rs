@@ -20,8 +20,11 @@ use rayon::prelude::*;
 /// u^n into `acc`; `re_l` the Laplacian radius, `coeff` 2d/(λ n0);
 /// surface walls (if any) with the no-slip mirror velocity; `own_at_walls`:
 /// wall particles take the moving particle's μ (`SolidModel::sets_viscosity`).
-pub(crate) fn viscosity<const D: usize>(p: &Particles<D>, nl: &NeighbourList<D>, re_l: f64, coeff: f64, walls: Option<&SurfaceWalls<D>>, own_at_walls: bool, acc: &mut [Vector<D>]) {
-    viscous_acceleration(&p.pos, &p.vel, &p.kind, &p.body, &p.density, &p.viscosity, nl, re_l, coeff, walls, own_at_walls, acc);
+/// `nu` is the kinematic viscosity of each particle: `p.viscosity`, or
+/// ν + ν_t with the SPS model (`crate::turbulence`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn viscosity<const D: usize>(p: &Particles<D>, nu: &[f64], nl: &NeighbourList<D>, re_l: f64, coeff: f64, walls: Option<&SurfaceWalls<D>>, own_at_walls: bool, acc: &mut [Vector<D>]) {
+    viscous_acceleration(&p.pos, &p.vel, &p.kind, &p.body, &p.density, nu, nl, re_l, coeff, walls, own_at_walls, acc);
 }
 
 /// Explicit stage (eq. 6): u* = u^n + (a + g)Δt, r* = r^n + u* Δt for the

@@ -1,0 +1,91 @@
+"""The SPS eddy viscosity's exactness (docs/validation.md, "SPS eddy
+viscosity"; docs/physics.md §21): nu_t = (C_s Delta)^2 sqrt(2 e_ij e_ij) on
+disordered particle sets, by the core's model itself (`_core.eddy_viscosity`,
+`turbulence.rs`: the corrected strain rate the mixture model shares).
+
+On a lattice of spacing l0 whose every particle is moved at random by up to
++-15 % of l0, in 2D and 3D, over the particles whose stencil lies inside the
+set:
+
+- a rigid rotation plus a translation: nu_t = 0 (round-off of the gradient);
+- a pure translation: nu_t = 0 to the bit;
+- a simple shear u = (rate y, 0[, 0]): nu_t = (C_s Delta)^2 rate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..native import load_core
+
+__all__ = ["L0", "RE", "SMAGORINSKY", "FILTER_WIDTH", "RATE", "SpsCheck", "measure", "table"]
+
+#: Spacing [m], gradient radius (2.1 l0, both presets), C_s and Delta (1.5 l0)
+#: and the shear rate [1/s] of the checks.
+L0 = 0.01
+RE = 2.1 * L0
+SMAGORINSKY = 0.12
+FILTER_WIDTH = 1.5 * L0
+RATE = 3.0
+HALF = 5  # lattice points -HALF..HALF along each axis
+
+
+@dataclass
+class SpsCheck:
+    dim: int
+    flow: str
+    particles: int
+    #: max |nu_t - exact| over the interior particles [m^2/s], and the scale
+    #: it is compared with: (C_s Delta)^2 RATE, the simple shear's nu_t.
+    max_error: float
+    scale: float
+
+    @property
+    def relative(self) -> float:
+        return self.max_error / self.scale
+
+
+def _cloud(dim: int, seed: int = 7) -> np.ndarray:
+    axes = [np.arange(-HALF, HALF + 1) * L0] * dim
+    x = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+    return x + 0.3 * L0 * (np.random.default_rng(seed).random(x.shape) - 0.5)
+
+
+def measure(dim: int, flow: str) -> SpsCheck:
+    """One check: `flow` is "rotation", "translation" or "shear"."""
+    x = _cloud(dim)
+    if flow == "rotation":
+        a = np.zeros((dim, dim))
+        a[0, 1], a[1, 0] = -2.0, 2.0
+        if dim == 3:
+            a[0, 2], a[2, 0], a[1, 2], a[2, 1] = 1.5, -1.5, -0.5, 0.5
+        u = x @ a.T + np.arange(1, dim + 1) * 0.3
+        want = 0.0
+    elif flow == "translation":
+        u = np.tile(np.arange(1, dim + 1) * 0.3, (len(x), 1))
+        want = 0.0
+    else:
+        u = np.zeros_like(x)
+        u[:, 0] = RATE * x[:, 1]
+        want = (SMAGORINSKY * FILTER_WIDTH) ** 2 * RATE
+    nu = np.asarray(load_core().eddy_viscosity(x, u, L0, RE, SMAGORINSKY, FILTER_WIDTH))
+    inside = np.all(np.abs(x) < HALF * L0 - RE - 0.2 * L0, axis=1)
+    return SpsCheck(dim, flow, int(inside.sum()), float(np.max(np.abs(nu[inside] - want))),
+                    (SMAGORINSKY * FILTER_WIDTH) ** 2 * RATE)
+
+
+def table(results: list[SpsCheck]) -> str:
+    lines = ["| dim | flow | interior particles | exact nu_t | max abs error [m^2/s] | "
+             "relative to the shear's nu_t |",
+             "|---|---|---|---|---|---|"]
+    for r in results:
+        exact = "(C_s Delta)^2 rate" if r.flow == "shear" else "0"
+        lines.append(f"| {r.dim}D | {r.flow} | {r.particles} | {exact} | {r.max_error:.3g} | "
+                     f"{r.relative:.2g} |")
+    lines.append("")
+    lines.append(f"C_s = {SMAGORINSKY}, Delta = {FILTER_WIDTH / L0:g} l0, rate = {RATE} 1/s: "
+                 f"(C_s Delta)^2 rate = {(SMAGORINSKY * FILTER_WIDTH) ** 2 * RATE:.4g} m^2/s; "
+                 f"particles moved by up to +-15 % of l0 = {L0} m, gradient radius {RE / L0:g} l0.")
+    return "\n".join(lines)
