@@ -197,4 +197,39 @@ mod tests {
         check_simple_shear::<2>();
         check_simple_shear::<3>();
     }
+
+    /// The steady SPS channel of `rows` particles across: walls at ±H, a
+    /// body force g, ν = 1e-6 m²/s and ν_t = L² |u'| with L = C_s Δ fixed
+    /// in metres, against the closed form: the stress ρ g |y| = ρ (ν + L²
+    /// |u'|) |u'| gives |u'| = (√(ν² + 4 L² g |y|) − ν)/(2 L²), and u(y)
+    /// its integral from the wall.
+    pub(crate) fn sps_channel(rows: usize) -> (f64, f64) {
+        use crate::rheology::channel::Channel;
+        use crate::rheology::Rheology;
+        use crate::scheme::Scheme;
+        let (h, g, nu, cs, delta) = (0.05, 1e-3, 1e-6, 0.12, 0.005);
+        let law = Rheology::PowerLaw { consistency: 1000.0 * nu, index: 1.0, min_shear_rate: 1e-3 };
+        let c = Channel { half_width: h, rows, density: 1000.0, body_force: g, law, dt: 100.0, max_steps: 5000, tolerance: 1e-11, scheme: Scheme::modern(), mirror_walls: true, eddy: Some((cs, delta)) };
+        let p = c.solve().unwrap();
+        let l2 = (cs * delta).powi(2);
+        let (a, b) = (nu * nu, 4.0 * l2 * g);
+        let exact = |y: f64| ((2.0 / (3.0 * b)) * ((a + b * h).powf(1.5) - (a + b * y.abs()).powf(1.5)) - nu * (h - y.abs())) / (2.0 * l2);
+        let (mut e2, mut x2) = (0.0, 0.0);
+        for (y, u) in p.y.iter().zip(&p.u) {
+            e2 += (u - exact(*y)).powi(2);
+            x2 += exact(*y).powi(2);
+        }
+        let laminar = g * h * h / (2.0 * nu);
+        ((e2 / x2).sqrt(), p.u.iter().cloned().fold(0.0, f64::max) / laminar)
+    }
+
+    #[test]
+    fn a_channel_with_the_eddy_viscosity_meets_its_mixing_length_profile() {
+        // Measured: 1.19 % and 0.30 % (second order); the eddy viscosity
+        // holds the peak at 27 % of the laminar g H²/(2ν).
+        let (coarse, ratio) = sps_channel(20);
+        let (fine, _) = sps_channel(40);
+        assert!(coarse < 0.02 && fine < 0.005 && fine < 0.4 * coarse, "{coarse} {fine}");
+        assert!(ratio < 0.3, "{ratio}");
+    }
 }

@@ -31,7 +31,7 @@ fn exact(law: Rheology, y: f64) -> f64 {
 }
 
 fn channel(law: Rheology, rows: usize) -> Channel {
-    Channel { half_width: H, rows, density: RHO, body_force: G, law, dt: 1.0, max_steps: 2000, tolerance: 1e-10, scheme: Scheme::modern(), mirror_walls: true }
+    Channel { half_width: H, rows, density: RHO, body_force: G, law, dt: 1.0, max_steps: 2000, tolerance: 1e-10, scheme: Scheme::modern(), mirror_walls: true, eddy: None }
 }
 
 fn l2_error(law: Rheology, rows: usize) -> f64 {

@@ -726,14 +726,15 @@ fn rheology_law(d: &Bound<'_, PyDict>, what: &str) -> PyResult<Rheology> {
 }
 
 /// Steady plane Poiseuille flow of `law` on particles
-/// (`demps_core::rheology::channel`): {"y", "u", "mu", "steps", "change"}.
+/// (`demps_core::rheology::channel`), with `eddy` = (C_s, Δ [m]) the SPS
+/// eddy viscosity on top: {"y", "u", "mu", "steps", "change"}.
 #[pyfunction]
-#[pyo3(signature = (law, half_width, rows, density, body_force, dt, max_steps, tolerance, scheme="modern", mirror_walls=true))]
+#[pyo3(signature = (law, half_width, rows, density, body_force, dt, max_steps, tolerance, scheme="modern", mirror_walls=true, eddy=None))]
 #[allow(clippy::too_many_arguments)]
-fn channel_flow<'py>(py: Python<'py>, law: Bound<'py, PyDict>, half_width: f64, rows: usize, density: f64, body_force: f64, dt: f64, max_steps: usize, tolerance: f64, scheme: &str, mirror_walls: bool) -> PyResult<Bound<'py, PyDict>> {
+fn channel_flow<'py>(py: Python<'py>, law: Bound<'py, PyDict>, half_width: f64, rows: usize, density: f64, body_force: f64, dt: f64, max_steps: usize, tolerance: f64, scheme: &str, mirror_walls: bool, eddy: Option<(f64, f64)>) -> PyResult<Bound<'py, PyDict>> {
     let law = rheology_law(&law, "law")?;
     let scheme = Scheme::by_name(scheme).ok_or_else(|| PyValueError::new_err(format!("scheme: unknown {scheme:?}")))?;
-    let c = Channel { half_width, rows, density, body_force, law, dt, max_steps, tolerance, scheme, mirror_walls };
+    let c = Channel { half_width, rows, density, body_force, law, dt, max_steps, tolerance, scheme, mirror_walls, eddy };
     let p = py.detach(|| in_pool(|| c.solve())).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let d = PyDict::new(py);
     d.set_item("y", PyArray1::from_vec(py, p.y))?;

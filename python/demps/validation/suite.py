@@ -299,8 +299,21 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
                     return res
                 jobs.append(Job(f"sps: {dim}D {flow}", None, measure_sps,
                                 weight=float(11 ** dim)))
-        sections.append(Section("sps", jobs, lambda results: dam_break.write_section(
-            doc, "sps", turbulence.table(results))))
+        for rows in turbulence.CHANNEL_ROWS:
+            def measure_sps_channel(rows=rows):
+                res = turbulence.measure_channel(rows)
+                print(f"demps: SPS channel, {rows} particles across: L2 error "
+                      f"{100 * res.l2_error:.2f} %", flush=True)
+                return res
+            jobs.append(Job(f"sps: channel, {rows} across", None, measure_sps_channel,
+                            weight=100.0 * 9 * (rows + 8)))
+
+        def finish_sps(results):
+            checks = [r for r in results if isinstance(r, turbulence.SpsCheck)]
+            channels = [r for r in results if isinstance(r, turbulence.ChannelResult)]
+            dam_break.write_section(doc, "sps", turbulence.table(checks))
+            dam_break.write_section(doc, "sps_channel", turbulence.channel_table(channels))
+        sections.append(Section("sps", jobs, finish_sps))
 
     return sections
 

@@ -10,6 +10,14 @@ set:
 - a rigid rotation plus a translation: nu_t = 0 (round-off of the gradient);
 - a pure translation: nu_t = 0 to the bit;
 - a simple shear u = (rate y, 0[, 0]): nu_t = (C_s Delta)^2 rate.
+
+And the stress divergence with a varying nu_t: the steady channel between
+walls at y = +-H driven by a body force g (`_core.channel_flow` with the
+eddy viscosity, `rheology/channel.rs`: a strip periodic in x, mirror walls,
+the viscous term by backward Euler with nu + nu_t lagged by one iterate),
+whose stress rho g |y| = rho (nu + L^2 |u'|) |u'| (L = C_s Delta fixed in
+metres) gives |u'| = (sqrt(nu^2 + 4 L^2 g |y|) - nu)/(2 L^2), a
+mixing-length profile in closed form.
 """
 
 from __future__ import annotations
@@ -20,7 +28,8 @@ import numpy as np
 
 from ..native import load_core
 
-__all__ = ["L0", "RE", "SMAGORINSKY", "FILTER_WIDTH", "RATE", "SpsCheck", "measure", "table"]
+__all__ = ["L0", "RE", "SMAGORINSKY", "FILTER_WIDTH", "RATE", "SpsCheck", "measure", "table",
+           "CHANNEL_ROWS", "ChannelResult", "channel_exact", "measure_channel", "channel_table"]
 
 #: Spacing [m], gradient radius (2.1 l0, both presets), C_s and Delta (1.5 l0)
 #: and the shear rate [1/s] of the checks.
@@ -88,4 +97,63 @@ def table(results: list[SpsCheck]) -> str:
     lines.append(f"C_s = {SMAGORINSKY}, Delta = {FILTER_WIDTH / L0:g} l0, rate = {RATE} 1/s: "
                  f"(C_s Delta)^2 rate = {(SMAGORINSKY * FILTER_WIDTH) ** 2 * RATE:.4g} m^2/s; "
                  f"particles moved by up to +-15 % of l0 = {L0} m, gradient radius {RE / L0:g} l0.")
+    return "\n".join(lines)
+
+
+#: The SPS channel: half-width [m], body force [m/s^2], nu [m^2/s], Delta [m]
+#: (2 l0 at 40 rows) and the particles across of its two resolutions.
+H = 0.05
+G = 1.0e-3
+NU = 1.0e-6
+CHANNEL_DELTA = 0.005
+CHANNEL_ROWS = (20, 40)
+
+
+def channel_exact(y: np.ndarray) -> np.ndarray:
+    """u(y) of the mixing-length channel: the integral from the wall of
+    |u'| = (sqrt(nu^2 + 4 L^2 g s) - nu)/(2 L^2), s = |y|."""
+    l2 = (SMAGORINSKY * CHANNEL_DELTA) ** 2
+    a, b = NU * NU, 4.0 * l2 * G
+    s = np.abs(np.asarray(y, dtype=float))
+    return ((2.0 / (3.0 * b)) * ((a + b * H) ** 1.5 - (a + b * s) ** 1.5) - NU * (H - s)) / (2 * l2)
+
+
+@dataclass
+class ChannelResult:
+    rows: int
+    l2_error: float
+    u_max: float
+    u_max_exact: float
+    #: The laminar peak g H^2/(2 nu) without the model.
+    u_laminar: float
+    #: nu_t/nu at the wall's first particle.
+    wall_ratio: float
+
+
+def measure_channel(rows: int) -> ChannelResult:
+    """The steady SPS channel with `rows` particles across."""
+    # Newtonian as the power law of index 1 (the channel's fluid takes its
+    # viscosity from a law).
+    law = {"rheology": "power_law", "consistency": 1000.0 * NU, "flow_index": 1.0,
+           "min_shear_rate": 1.0e-3}
+    r = load_core().channel_flow(law, H, rows, 1000.0, G, dt=100.0, max_steps=5000,
+                                 tolerance=1e-11, eddy=(SMAGORINSKY, CHANNEL_DELTA))
+    y, u, mu = np.asarray(r["y"]), np.asarray(r["u"]), np.asarray(r["mu"])
+    ue = channel_exact(y)
+    return ChannelResult(rows, float(np.sqrt(np.sum((u - ue) ** 2) / np.sum(ue ** 2))),
+                         float(u.max()), float(ue.max()), G * H * H / (2 * NU),
+                         float(mu[0] / (1000.0 * NU) - 1.0))
+
+
+def channel_table(results: list[ChannelResult]) -> str:
+    lines = ["| particles across | L2 error of u(y) | u_max [m/s] | closed form [m/s] | "
+             "laminar, no model [m/s] | nu_t/nu at the wall's particle |",
+             "|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r.rows} | {100 * r.l2_error:.2f} % | {r.u_max:.4f} | "
+                     f"{r.u_max_exact:.4f} | {r.u_laminar:.2f} | {r.wall_ratio:.2f} |")
+    lines.append("")
+    lines.append(f"H = {H} m, g = {G} m/s^2, nu = {NU} m^2/s, C_s = {SMAGORINSKY}, "
+                 f"Delta = {CHANNEL_DELTA} m (fixed, so that the closed form does not change "
+                 f"with l0).")
     return "\n".join(lines)

@@ -27,6 +27,7 @@ use crate::mps::viscous_solve::{ImplicitViscosity, ViscousInput};
 use crate::neighbour::NeighbourList;
 use crate::particles::{Kind, Particles};
 use crate::scheme::Scheme;
+use crate::turbulence::EddyViscosity;
 use crate::vector::Vector;
 
 /// The channel, its fluid and the iteration.
@@ -51,6 +52,9 @@ pub struct Channel {
     /// mirrored in the wall (no slip at y = ±H); false: u = 0, as a tank's
     /// wall particles in a run.
     pub mirror_walls: bool,
+    /// The SPS eddy viscosity on top of the law (`crate::turbulence`):
+    /// (C_s, Δ [m]), or None.
+    pub eddy: Option<(f64, f64)>,
 }
 
 /// The steady profile along the centre column.
@@ -107,6 +111,8 @@ impl Channel {
         let lap = LatticeReference::compute::<2>(l0, re_l).laplacian_coeff::<2>();
         let alias = self.aliases(&p, &centre, l0);
         let mut field = RheologyField::<2>::new(vec![self.law], vec![0; p.len()], true);
+        let mut eddy = EddyViscosity::<2>::default();
+        let mut nu = vec![0.0; p.len()];
         let mut solver = ImplicitViscosity::default();
         let mut acc = vec![Vector::zero(); p.len()];
         let g = Vector([self.body_force, 0.0]);
@@ -117,13 +123,14 @@ impl Channel {
             self.images(&mut p, &centre, l0);
             acc.iter_mut().for_each(|a| *a = Vector::zero());
             field.add_transpose_term(&p, &nl, re_n, n0, &mut acc);
+            self.eddy_viscosity(&p, &nl, re_n, n0, &centre, l0, &mut eddy, &mut acc, &mut nu);
             for i in 0..p.len() {
                 if p.kind[i].moves() {
                     p.vel[i] += (acc[i] + g) * self.dt;
                 }
             }
             let mut vel = std::mem::take(&mut p.vel);
-            let input = ViscousInput { pos: &p.pos, kind: &p.kind, body: &[], density: &p.density, viscosity: &p.viscosity, nl: &nl, re: re_l, coeff: lap, walls: None, own_at_walls: false, alias: &alias, tolerance: 1e-12, max_iterations: 5000, amg_from: usize::MAX };
+            let input = ViscousInput { pos: &p.pos, kind: &p.kind, body: &[], density: &p.density, viscosity: &nu, nl: &nl, re: re_l, coeff: lap, walls: None, own_at_walls: false, alias: &alias, tolerance: 1e-12, max_iterations: 5000, amg_from: usize::MAX };
             let solved = solver.solve(&input, self.dt, &mut vel);
             p.vel = vel;
             if let Err(f) = solved {
@@ -136,13 +143,30 @@ impl Channel {
             steps += 1;
         }
         field.set_viscosity(&mut p, &nl, re_n, n0);
+        self.images(&mut p, &centre, l0);
+        self.eddy_viscosity(&p, &nl, re_n, n0, &centre, l0, &mut eddy, &mut acc, &mut nu);
         Ok(Profile {
             y: centre.iter().map(|&i| p.pos[i][1]).collect(),
             u: centre.iter().map(|&i| p.vel[i][0]).collect(),
-            mu: centre.iter().map(|&i| p.viscosity[i] * p.density[i]).collect(),
+            mu: centre.iter().map(|&i| nu[i] * p.density[i]).collect(),
             steps,
             change,
         })
+    }
+
+    /// The viscosity the solve reads into `nu`: the law's, plus with `eddy`
+    /// the SPS ν_t of the centre column (`turbulence::EddyViscosity`, its
+    /// transpose term into `acc`), each image taking its centre particle's.
+    #[allow(clippy::too_many_arguments)]
+    fn eddy_viscosity(&self, p: &Particles<2>, nl: &NeighbourList<2>, re: f64, n0: f64, centre: &[usize], l0: f64, eddy: &mut EddyViscosity<2>, acc: &mut [Vector<2>], nu: &mut [f64]) {
+        nu.copy_from_slice(&p.viscosity);
+        let Some((cs, delta)) = self.eddy else { return };
+        eddy.evaluate(p, nl, re, n0, cs, delta);
+        eddy.add_transpose_term(p, nl, re, n0, acc);
+        for i in 0..p.len() {
+            let c = self.image_of(p, centre, l0, i).map_or(i, |(c, _)| c);
+            nu[i] = eddy.effective[c];
+        }
     }
 
     /// μ with μ = μ_app(ρ g H/μ): the viscosity of a Newtonian fluid whose
