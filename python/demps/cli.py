@@ -7,7 +7,7 @@
     demps plot RUN --contacts [--times T1,T2,...]
     demps plot RUN --probes
     demps plot RUN --movie [--color ...] [--frames ...] [--fps N]
-    demps validate [hydrostatic|dam_break|rest|pressure|pressure_noise|solids|waves|rheology|couette|sps|all] [--schemes paper,modern] [--resolutions N,M] [--coarse] [--quiet]
+    demps validate [hydrostatic|dam_break|rest|pressure|pressure_noise|solids|waves|rheology|couette|sps|sps_dam_break|all] [--schemes paper,modern] [--resolutions N,M] [--coarse] [--quiet]
     demps sweep SWEEP [--out DIR] [--scheduler ADDRESS] [--workers N] [--threads N] [--sequential] [--quiet]
     demps calibrate CAL [--out DIR] [--scheduler ADDRESS] [--workers N] [--threads N] [--sequential] [--quiet]
     demps cases
@@ -195,7 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
                                        "against the closed forms (seconds); couette: circular "
                                        "Couette flow around a spun cylinder of grains, rotation "
                                        "coupling on and off (seconds); sps: the SPS eddy "
-                                       "viscosity's exactness checks (seconds)")
+                                       "viscosity's exactness checks and channel (seconds); "
+                                       "sps_dam_break: the dam break with and without SPS "
+                                       "(about 7 min)")
     v.add_argument("--schemes", default="paper,modern", metavar="A,B", help="schemes to run (default: paper,modern)")
     v.add_argument("--resolutions", default=None, metavar="N,M",
                    help="dam break: a/l0 values (default: 25,50,100); with `validate "

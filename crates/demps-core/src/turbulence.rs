@@ -17,7 +17,8 @@
 //! is the pairwise viscous term (explicit or implicit, `scheme.viscosity_solve`)
 //! with ν + ν_t in place of ν, and the transpose term of
 //! `rheology::field::add_transpose_term`. The isotropic part −(2/3) ρ k δ
-//! of the SPS stress is left in the pressure (as in Gotoh et al. 2001).
+//! of the SPS stress is left in the pressure: its divergence is a
+//! gradient, which the incompressible pressure takes up.
 //!
 //! Wall treatment: wall particles carry no eddy viscosity (their strain
 //! rate is not computed), so the viscous pair of a fluid particle and a

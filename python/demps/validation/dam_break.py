@@ -76,6 +76,9 @@ class DamBreakResult:
     t: list = field(default_factory=list)
     volume: list = field(default_factory=list)
     wall_pressure: list = field(default_factory=list)
+    #: The fluid's mechanical energy sum m (|u|^2/2 + g y) [J per metre of
+    #: depth] at each sample time t.
+    energy: list = field(default_factory=list)
     snapshots: dict = field(default_factory=dict)
 
 
@@ -140,6 +143,10 @@ def measure(case: Case, *, sample: float = 0.005, snapshot_T=(1.0, 2.0, 3.0),
                          front_mean_deviation=math.nan, wall_passes=0, lost=0,
                          volume_min=math.nan, volume_max=math.nan, wall_pressure_peak=0.0)
     wanted_T = list(snapshot_T)
+    # Every water particle's mass rho l0^dim (per metre of depth in 2D), the
+    # height from the floor.
+    mass = case.materials[block.material].density * l0 ** case.dim
+    y_floor = case.tank.min[1]
     c_beta = case.scheme["surface_beta"]
     t0 = _time.perf_counter()
     t = 0.0
@@ -170,6 +177,8 @@ def measure(case: Case, *, sample: float = 0.005, snapshot_T=(1.0, 2.0, 3.0),
         res.volume.append(vol)
         pw = float(sim.pressure()[right_wall].mean()) if right_wall.any() else 0.0
         res.wall_pressure.append(pw)
+        u = sim.velocities()[fl]
+        res.energy.append(float(mass * np.sum(0.5 * np.sum(u * u, axis=1) + g * (x[:, 1] - y_floor))))
         while wanted_T and T >= wanted_T[0] - 1e-9:
             res.snapshots[f"{wanted_T.pop(0):g}"] = x.tolist()
     reporter.close()

@@ -2,7 +2,7 @@
 progress of the whole.
 
 Each section (hydrostatic, rest, pressure_noise, dam_break, pressure,
-solids, waves, rheology, couette, sps) is a list of sub-runs, one per shipped case variant (scheme,
+solids, waves, rheology, couette, sps, sps_dam_break) is a list of sub-runs, one per shipped case variant (scheme,
 resolution, time step, experiment), and a finish that draws its figures
 and rewrites its table in the markdown file. The sub-runs are planned
 first, so that the progress can say "sub-run 3 of 12" and an ETA for the
@@ -35,7 +35,7 @@ __all__ = ["SECTIONS", "Job", "Section", "plan", "cost", "run"]
 
 #: The sections in the order `demps validate all` runs them.
 SECTIONS = ("hydrostatic", "rest", "pressure_noise", "dam_break", "pressure", "solids", "waves",
-            "rheology", "couette", "sps")
+            "rheology", "couette", "sps", "sps_dam_break")
 
 
 @dataclass
@@ -314,6 +314,22 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
             dam_break.write_section(doc, "sps", turbulence.table(checks))
             dam_break.write_section(doc, "sps_channel", turbulence.channel_table(channels))
         sections.append(Section("sps", jobs, finish_sps))
+
+    if want("sps_dam_break"):
+        jobs = []
+        for n in turbulence.DAM_RESOLUTIONS:
+            for model in ("none", "sps"):
+                def measure_sps_dam(n=n, model=model):
+                    res = turbulence.measure_dam_break(model, n, quiet=quiet, threads=threads)
+                    left = ", ".join(f"{100 * v:.1f}" for v in res.remaining)
+                    print(f"demps: dam break a/l0 = {n}, turbulence {model}: front "
+                          f"{100 * res.front_deviation:.1f} %, energy left {left} %", flush=True)
+                    return res
+                # The run's cost: particles (about 3 a/l0 squared) times steps.
+                jobs.append(Job(f"sps_dam_break: a/l0 = {n}, {model}", None, measure_sps_dam,
+                                weight=3.0 * n * n * 90.0 * n))
+        sections.append(Section("sps_dam_break", jobs, lambda results: dam_break.write_section(
+            doc, "sps_dam_break", turbulence.dam_break_table(results))))
 
     return sections
 

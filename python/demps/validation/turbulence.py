@@ -27,9 +27,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..native import load_core
+from ..shipped import case_path
+from . import dam_break
 
 __all__ = ["L0", "RE", "SMAGORINSKY", "FILTER_WIDTH", "RATE", "SpsCheck", "measure", "table",
-           "CHANNEL_ROWS", "ChannelResult", "channel_exact", "measure_channel", "channel_table"]
+           "CHANNEL_ROWS", "ChannelResult", "channel_exact", "measure_channel", "channel_table",
+           "DAM_RESOLUTIONS", "DAM_TIMES", "DamBreakEnergy", "measure_dam_break", "dam_break_table"]
 
 #: Spacing [m], gradient radius (2.1 l0, both presets), C_s and Delta (1.5 l0)
 #: and the shear rate [1/s] of the checks.
@@ -156,4 +159,58 @@ def channel_table(results: list[ChannelResult]) -> str:
     lines.append(f"H = {H} m, g = {G} m/s^2, nu = {NU} m^2/s, C_s = {SMAGORINSKY}, "
                  f"Delta = {CHANNEL_DELTA} m (fixed, so that the closed form does not change "
                  f"with l0).")
+    return "\n".join(lines)
+
+
+#: The dam break with and without the model: a/l0, the times [s] at which
+#: its remaining energy is read, the end.
+DAM_RESOLUTIONS = (25, 50)
+DAM_TIMES = (0.2, 0.4, 0.6, 0.8, 1.0)
+DAM_END = 1.0
+
+
+@dataclass
+class DamBreakEnergy:
+    model: str
+    resolution: int
+    #: Mean relative deviation of the surge front from Martin & Moyce (1952),
+    #: T in [0.8, 3.1] (validation.dam_break).
+    front_deviation: float
+    #: (E - E_rest)/(E0 - E_rest) at DAM_TIMES: the share of the released
+    #: potential energy still in the water (E_rest: at rest at depth a/2).
+    remaining: list
+    steps: int
+    wall_seconds: float
+
+
+def measure_dam_break(model: str, resolution: int, *, quiet: bool = True,
+                      threads: int | None = None) -> DamBreakEnergy:
+    """The shipped dam break (modern scheme) at a/l0 = `resolution` with
+    scheme.turbulence = `model`, to DAM_END."""
+    base = dam_break.case_for(case_path("dam_break"), "modern", resolution, DAM_END)
+    case = base.with_overrides(keys={"scheme.turbulence": model})
+    r = dam_break.measure(case, snapshot_T=(), quiet=quiet, threads=threads)
+    block = case.blocks[0]
+    a = block.max[0] - block.min[0]
+    rho = case.materials[block.material].density
+    g = float(np.linalg.norm(case.gravity))
+    width = case.tank.max[0] - case.tank.min[0]
+    e0 = rho * g * a * (2 * a) ** 2 / 2        # the column a x 2a
+    rest = a * 2 * a / width                   # depth of the same water at rest
+    e_rest = rho * g * width * rest ** 2 / 2
+    left = (np.interp(DAM_TIMES, r.t, r.energy) - e_rest) / (e0 - e_rest)
+    return DamBreakEnergy(model, resolution, r.front_mean_deviation, [float(v) for v in left],
+                          r.steps, r.wall_seconds)
+
+
+def dam_break_table(results: list[DamBreakEnergy]) -> str:
+    lines = ["| scheme.turbulence | a/l0 | front deviation from Martin & Moyce, T in [0.8, 3.1] | "
+             "energy left, t = " + " / ".join(f"{t:g}" for t in DAM_TIMES) + " s | steps |",
+             "|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r.model} | {r.resolution} | {100 * r.front_deviation:.1f} % | "
+                     + " / ".join(f"{100 * v:.1f} %" for v in r.remaining) + f" | {r.steps} |")
+    lines.append("")
+    lines.append("Energy left: (E - E_rest)/(E0 - E_rest), E the water's kinetic and potential "
+                 "energy, E0 the column's, E_rest that of the same water at rest on the floor.")
     return "\n".join(lines)

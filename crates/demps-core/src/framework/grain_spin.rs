@@ -220,9 +220,9 @@ mod tests {
         let tau = t[0].at(&spin[0]);
         assert!(tau[2] < 0.0 && t[0].translational == [0.0; 3]);
         let gained: f64 = (1..n).map(|i| moment(&pos[i], &(acc[i] * (rho[i] * l0 * l0)))[2]).sum();
-        // The fluid's gain is at its pair's far end (|r|), the grain's loss
-        // at R: the two agree in sign, the moment arms differ.
-        assert!(gained > 0.0);
+        // Angular momentum: what the fluid gains about the grain's centre
+        // is what the grain loses (the force acts where the velocity is read).
+        assert!((gained + tau[2]).abs() < 1e-12 * tau[2].abs(), "{gained} vs {}", tau[2]);
         // The implicit update never reverses the spin, however long the step.
         for dt in [1e-4, 1.0, 1e6] {
             let w1 = spin_update(&spin[0], &t[0], 1.0e-6, dt);
@@ -257,5 +257,29 @@ mod tests {
         crate::mps::operators::viscous_acceleration(&pos, &vel, &kind, &[], &rho, &nu, &nl, re, coeff, None, false, &mut visc);
         // The grain's pairs: viscous term + spin part = 0 on the grain.
         assert!((acc[0] + visc[0]).norm() < 1e-9 * acc[0].norm().max(1e-30), "{:?} {:?}", acc[0], visc[0]);
+    }
+
+    #[test]
+    fn a_grain_in_a_3d_shear_turns_about_the_vorticity_axis_at_half_its_rate() {
+        // u = (γ̇ y, 0, 0): vorticity −γ̇ ẑ, so ω = (0, 0, −γ̇/2) from the
+        // full 3×3 K (its xx and yy parts must not leak into z).
+        let (l0, rate) = (0.01, 2.0);
+        let pos = lattice::<3>(3, l0);
+        let n = pos.len();
+        let mut kind = vec![Kind::Fluid; n];
+        kind[0] = Kind::Solid;
+        let vel: Vec<Vector<3>> = pos.iter().enumerate().map(|(i, x)| if i == 0 { Vector::zero() } else { Vector([rate * x[1], 0.0, 0.0]) }).collect();
+        let mut grain_of = vec![NO_GRAIN; n];
+        grain_of[0] = 0;
+        let re = 2.1 * l0;
+        let mut nl = NeighbourList::default();
+        nl.build(&pos, Vector([-0.1; 3]), Vector([0.1; 3]), re * 1.01);
+        let r = LatticeReference::compute::<3>(l0, re);
+        let (rho, nu) = (vec![1000.0; n], vec![1e-3; n]);
+        let c = SpinInput { pos: &pos, vel: &vel, kind: &kind, density: &rho, viscosity: &nu, nl: &nl, re, coeff: 6.0 / (r.lambda * r.n0), volume: l0.powi(3), grain_of: &grain_of, spin: &[[0.0; 3]], particle: &[0] };
+        let mut t = vec![];
+        grain_torques(&c, &mut t);
+        let w = spin_update(&[0.0; 3], &t[0], 1e-24, 1.0);
+        assert!(w[0].abs() < 1e-9 && w[1].abs() < 1e-9 && (w[2] + 0.5 * rate).abs() < 1e-9, "{w:?}");
     }
 }
