@@ -114,3 +114,19 @@ def test_a_run_with_a_switch_on_resumes_bit_for_bit(tmp_path, path, scheme, keys
     if keys:
         case = case.with_overrides(keys=keys)
     _run_then_resume(case, at)
+
+
+@pytest.mark.parametrize("framework", ["two-fluid", "dem-mps", "rigid", "mixture"])
+def test_sps_runs_in_every_framework_and_changes_a_moving_flow(framework):
+    # The mud drop's lump 1 cm above the water, through impact: the model
+    # acts (the runs differ from the runs without it) and stays finite.
+    runs = {}
+    for model in ("none", "sps"):
+        d = load_case(MUD_DROP).with_overrides(framework=framework).resolved()
+        d["scheme"]["turbulence"] = model
+        d["geometry"]["lump"][0]["center"] = [0.39, 0.07 + 0.01 + 0.0054 + 0.0279]
+        s = Simulation.from_case(Case.from_dict(d, source=str(MUD_DROP)))
+        s.advance(0.06)
+        runs[model] = s.velocities()
+        assert np.all(np.isfinite(runs[model]))
+    assert not np.array_equal(runs["none"], runs["sps"])
