@@ -10,6 +10,10 @@
 //! | `rigid` | after the step: each body's particles projected onto a rigid motion (Koshizuka, Nobe & Oka 1998) | [`rigid`] |
 //! | `mixture` | before the viscous term: each material's apparent viscosity μ_app(γ̇) (Bingham, power law; eqs 17–20), then the stress divergence's transpose term | [`mixture`] |
 //!
+//! Beside them: the grains' spin in their viscous pairs with the water and
+//! the water's torque on them (`dem-mps` with `dem.rotation_coupling`,
+//! [`grain_spin`]), and its validation, circular Couette flow ([`couette`]).
+//!
 //! The hooks of one step, in the order the integrator calls them
 //! (`solver` module docs):
 //!

@@ -9,7 +9,7 @@
 //! |---|---|---|
 //! | start | storage reordered (every `reorder_interval` steps), neighbour list at r^n, r^n and u^n kept | `start_step`, `neighbours.rs` |
 //! | | hook 1 `before_explicit` | |
-//! | 1. predict | explicit stage: viscosity (eq. 10), hook 2 `add_acceleration`, gravity → u*, r* (eq. 6); neighbour list at r* | `predict`, `phases::viscosity`, `phases::predict` |
+//! | 1. predict | explicit stage: the SPS eddy viscosity if asked (`crate::turbulence`), viscosity (eq. 10), hook 2 `add_acceleration`, gravity → u*, r* (eq. 6); neighbour list at r* | `predict`, `phases::viscosity`, `phases::predict` |
 //! | 2. collide | particle collisions on u*, r* (Koshizuka et al. 1998) | `collide`, `phases::collide` |
 //! | 3. detect surface | n* (weight eq. 13) and the free-surface flags | `detect_surface`, `phases::detect_surface` |
 //! | | hook 3 `before_pressure` | |
@@ -409,9 +409,10 @@ impl<const D: usize> Simulation<D> {
         r
     }
 
-    /// 1. Predict, the explicit stage (eqs 6, 10): viscosity, the solid
-    /// model's forces (hook 2) and gravity → u*, r*; then the neighbour
-    /// list at r*. True if the list had to be rebuilt there.
+    /// 1. Predict, the explicit stage (eqs 6, 10): viscosity (ν + ν_t with
+    /// the SPS model), the solid model's forces (hook 2) and gravity → u*,
+    /// r*; then the neighbour list at r*. True if the list had to be
+    /// rebuilt there.
     fn predict(&mut self, k: &Constants, dt: f64, sw: &mut Stopwatch) -> Result<bool> {
         self.eddy_viscosity(k);
         let implicit = self.implicit_viscosity(k, dt);
