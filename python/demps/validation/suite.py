@@ -2,7 +2,7 @@
 progress of the whole.
 
 Each section (hydrostatic, rest, pressure_noise, dam_break, pressure,
-solids, waves, rheology) is a list of sub-runs, one per shipped case variant (scheme,
+solids, waves, rheology, couette, sps, sps_dam_break) is a list of sub-runs, one per shipped case variant (scheme,
 resolution, time step, experiment), and a finish that draws its figures
 and rewrites its table in the markdown file. The sub-runs are planned
 first, so that the progress can say "sub-run 3 of 12" and an ETA for the
@@ -28,13 +28,14 @@ from ..case import Case, CaseError, load_case
 from ..geometry import build_particles
 from ..progress import Overall
 from ..shipped import case_path
-from . import dam_break, hydrostatic, pressure, pressure_noise, rheology, solids, waves
+from . import (couette, dam_break, hydrostatic, pressure, pressure_noise, rheology, solids,
+               turbulence, waves)
 
 __all__ = ["SECTIONS", "Job", "Section", "plan", "cost", "run"]
 
 #: The sections in the order `demps validate all` runs them.
 SECTIONS = ("hydrostatic", "rest", "pressure_noise", "dam_break", "pressure", "solids", "waves",
-            "rheology")
+            "rheology", "couette", "sps", "sps_dam_break")
 
 
 @dataclass
@@ -265,6 +266,70 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
             rheology.plot(results, out)
             dam_break.write_section(doc, "rheology", rheology.table(results))
         sections.append(Section("rheology", jobs, finish))
+
+    if want("couette"):
+        jobs = []
+        for gap in couette.GAPS:
+            for on in (True, False):
+                def measure_couette(gap=gap, on=on):
+                    res = couette.measure(gap, on)
+                    print(f"demps: circular Couette, {gap} across, rotation coupling "
+                          f"{'on' if on else 'off'}: L2 error {100 * res.l2_error:.2f} %, torque "
+                          f"from the profile {100 * res.profile_torque_error:+.2f} %, on the "
+                          f"grains' pairs {100 * res.pair_torque_error:+.2f} %", flush=True)
+                    return res
+                # About 20 backward-Euler steps of the annulus.
+                jobs.append(Job(f"couette: {gap} across, coupling {'on' if on else 'off'}", None,
+                                measure_couette, weight=20.0 * 12.0 * gap * gap))
+
+        def finish_couette(results):
+            couette.plot(results, out)
+            dam_break.write_section(doc, "couette", couette.table(results))
+        sections.append(Section("couette", jobs, finish_couette))
+
+    if want("sps"):
+        jobs = []
+        for dim in (2, 3):
+            for flow in ("rotation", "translation", "shear"):
+                def measure_sps(dim=dim, flow=flow):
+                    res = turbulence.measure(dim, flow)
+                    print(f"demps: SPS eddy viscosity, {dim}D {flow}: max error "
+                          f"{res.max_error:.3g} m^2/s ({res.relative:.2g} of the shear's)",
+                          flush=True)
+                    return res
+                jobs.append(Job(f"sps: {dim}D {flow}", None, measure_sps,
+                                weight=float(11 ** dim)))
+        for rows in turbulence.CHANNEL_ROWS:
+            def measure_sps_channel(rows=rows):
+                res = turbulence.measure_channel(rows)
+                print(f"demps: SPS channel, {rows} particles across: L2 error "
+                      f"{100 * res.l2_error:.2f} %", flush=True)
+                return res
+            jobs.append(Job(f"sps: channel, {rows} across", None, measure_sps_channel,
+                            weight=100.0 * 9 * (rows + 8)))
+
+        def finish_sps(results):
+            checks = [r for r in results if isinstance(r, turbulence.SpsCheck)]
+            channels = [r for r in results if isinstance(r, turbulence.ChannelResult)]
+            dam_break.write_section(doc, "sps", turbulence.table(checks))
+            dam_break.write_section(doc, "sps_channel", turbulence.channel_table(channels))
+        sections.append(Section("sps", jobs, finish_sps))
+
+    if want("sps_dam_break"):
+        jobs = []
+        for n in turbulence.DAM_RESOLUTIONS:
+            for model in ("none", "sps"):
+                def measure_sps_dam(n=n, model=model):
+                    res = turbulence.measure_dam_break(model, n, quiet=quiet, threads=threads)
+                    left = ", ".join(f"{100 * v:.1f}" for v in res.remaining)
+                    print(f"demps: dam break a/l0 = {n}, turbulence {model}: front "
+                          f"{100 * res.front_deviation:.1f} %, energy left {left} %", flush=True)
+                    return res
+                # The run's cost: particles (about 3 a/l0 squared) times steps.
+                jobs.append(Job(f"sps_dam_break: a/l0 = {n}, {model}", None, measure_sps_dam,
+                                weight=3.0 * n * n * 90.0 * n))
+        sections.append(Section("sps_dam_break", jobs, lambda results: dam_break.write_section(
+            doc, "sps_dam_break", turbulence.dam_break_table(results))))
 
     return sections
 
