@@ -69,7 +69,8 @@ RUNS = [
     # the Bingham mud: the implicit viscous solve at every step after impact
     ("cases/mud_drop.toml", "mixture", 0.16, 100, 600),
     ("cases/dem_lump_drop.toml", None, 0.2, 1000, 3000),
-    ("cases/dam_break.toml", None, 0.1, 50, 150),
+    # 77 adaptive steps to 0.1 s
+    ("cases/dam_break.toml", None, 0.1, 25, 50),
 ]
 
 
@@ -85,14 +86,14 @@ def test_a_resumed_run_repeats_the_uninterrupted_one_bit_for_bit(tmp_path, path,
 
 
 def test_a_run_resumed_between_two_amg_rebuilds_repeats_the_uninterrupted_one(tmp_path):
-    # The checkpoint at step 150 falls in the middle of a kept hierarchy's
+    # The checkpoint at step 50 falls in the middle of a kept hierarchy's
     # 7 steps: the resumed run must rebuild that hierarchy from the matrix
-    # the checkpoint saved, not from the matrix of step 150.
+    # the checkpoint saved, not from the matrix of step 50.
     a = tmp_path / "a"
-    case = case_with_checkpoints("cases/dam_break.toml", 50, end=0.1, out=a,
+    case = case_with_checkpoints("cases/dam_break.toml", 25, end=0.1, out=a,
                                  scheme={"preconditioner": "amg", "amg_rebuild_interval": 7})
-    _run_then_resume(case, 150)
-    k = read_checkpoint(next(p for p in list_checkpoints(a) if read_checkpoint(p).step == 150))
+    _run_then_resume(case, 50)
+    k = read_checkpoint(next(p for p in list_checkpoints(a) if read_checkpoint(p).step == 50))
     assert 0 < int(k.state["ppe.amg.age"]) < 7
     assert k.state["ppe.amg.matrix_val"].size > 0
 
@@ -104,8 +105,8 @@ def test_a_resumed_run_continues_probes_csv_with_every_step_once(tmp_path):
     a = tmp_path / "a"
     probes = [{"name": "corner", "kind": "pressure", "position": [0.0, 0.0]},
               {"name": "front", "kind": "gauge", "x": 0.3}]
-    _run_then_resume(case_with_checkpoints("cases/dam_break.toml", 50, end=0.1, out=a,
-                                           probes=probes), 150)
+    _run_then_resume(case_with_checkpoints("cases/dam_break.toml", 25, end=0.1, out=a,
+                                           probes=probes), 50)
     for run in (a, tmp_path / "b"):
         rows = np.genfromtxt(run / "probes.csv", delimiter=",", names=True)
         assert len(rows) == read_checkpoint(list_checkpoints(run)[-1]).step

@@ -106,7 +106,7 @@ def test_compare_runs_the_mud_drop_with_the_coupling_as_a_row_of_its_own(tmp_pat
 
 
 @pytest.mark.parametrize("path,scheme,keys,end,every,at", [
-    ("cases/dam_break.toml", {"turbulence": "sps"}, None, 0.1, 50, 150),
+    ("cases/dam_break.toml", {"turbulence": "sps"}, None, 0.1, 25, 50),
     ("cases/mud_drop.toml", None, {"dem.rotation_coupling": True}, 0.16, 100, 600),
 ], ids=["dam_break-sps", "mud_drop-rotation"])
 def test_a_run_with_a_switch_on_resumes_bit_for_bit(tmp_path, path, scheme, keys, end, every, at):
