@@ -13,7 +13,7 @@ alone and says so. The case is the dam break of benchmarks/run.py
 4a x a x 2.5a), the same particle spacing l0 = a/n in both codes, run
 from rest to T = t sqrt(2g/a) = 1.98, where the front x/a is measured the
 same way for both (benchmarks/run.py `surge_front`) and compared with
-Martin & Moyce (1952), x/a = 3.0 at T = 1.98 (n^2 = 2).
+Martin & Moyce (1952), x/a = 2.33 at T = 1.98 (n^2 = 2, Table 2).
 
 demps runs the shipped cases as a user gets them: 2D is
 cases/dam_break.toml at l0 = a/n, 3D the dam3d case with adaptive steps,
@@ -63,8 +63,8 @@ from run import FRONT_T, dam3d, machine, surge_front  # noqa: E402
 
 A = 0.2
 G = 9.81
-#: Martin & Moyce (1952), n^2 = 2: the front x/a at T = 1.98.
-FRONT_EXPERIMENT = 3.0
+#: Martin & Moyce (1952), n^2 = 2, Table 2: the front x/a at T = 1.98.
+FRONT_EXPERIMENT = 2.33
 #: size factor of the 2D peer (it blows up at a = 0.2 m).
 PEER_SCALE_2D = 7.5
 #: wall clearance of the peer's column, in l0.

@@ -39,3 +39,23 @@ def test_sweep_efficiency_script_measures_both_ways(tmp_path):
     for words in ("load before:", "sequential:", "2 workers:", "longest worker's share:",
                   "efficiency:", "the same broken bonds in every run: True"):
         assert words in r.stdout, r.stdout
+
+
+def test_the_peer_benchmark_runs_demps_alone_without_the_peer(tmp_path):
+    # pysplishsplash is not a dependency: without it the script says so and
+    # still measures demps, to T = 1.98 of the dam break.
+    import importlib.util
+    if importlib.util.find_spec("pysplishsplash") is not None:
+        pytest.skip("the peer is installed here")
+    out = tmp_path / "p.json"
+    r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "peers.py"), "--only",
+                        "dam2d_48", "--out", str(out)], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "demps runs alone" in r.stdout
+    (rec,) = json.loads(out.read_text())["results"]
+    assert rec["code"] == "demps" and rec["fluid_particles"] == 48 * 96
+    assert abs(rec["simulated"] - 1.98 / (2 * 9.81 / 0.2) ** 0.5) < 1e-9
+    # the front against Martin & Moyce's x/a = 2.33 at T = 1.98: demps runs
+    # ahead of it by 12-15 % at every resolution (docs/validation.md)
+    assert 2.33 < rec["front"] < 1.2 * 2.33, rec["front"]
