@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..native import load_core
+from . import save_figure
 
 __all__ = ["R1", "R2", "OMEGA", "DENSITY", "VISCOSITY", "GAPS", "PROFILE_TOLERANCE",
            "TORQUE_TOLERANCE", "CouetteResult", "exact", "pair_torque_expected", "measure",
@@ -145,9 +146,4 @@ def plot(results: list[CouetteResult], out: str | Path) -> Path:
         ax.set_xlabel("r [m]")
         ax.legend(fontsize=7)
     axes[0].set_ylabel("u_theta/(omega R1)")
-    fig.tight_layout()
-    path = Path(out) / "couette_profile.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out, "couette_profile.png")

@@ -29,6 +29,7 @@ from ..case import Case, tomllib  # tomli before Python 3.11
 from ..geometry import KIND_FLUID
 from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
+from . import save_figure
 
 
 @dataclass
@@ -149,10 +150,7 @@ def plot(res: HydrostaticResult, out_dir: str | Path) -> list[Path]:
     ax2.plot(t, res.rms_speed, color="tab:red", lw=0.8, label="rms speed")
     ax2.set_ylabel("rms speed [m/s]", color="tab:red")
     ax[1].set_title("bottom pressure and velocity noise")
-    fig.tight_layout()
-    path = out / f"{res.case}_{res.scheme}.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    path = save_figure(fig, out, f"{res.case}_{res.scheme}.png")
     jpath = out / f"{res.case}_{res.scheme}.json"
     summary = {k: v for k, v in asdict(res).items() if not isinstance(v, list)}
     jpath.write_text(json.dumps(summary, indent=2) + "\n")
@@ -235,8 +233,4 @@ def rest_plot(results: list[HydrostaticResult], out_dir: str | Path) -> Path:
         ax.set_title(f"{r.case}: still water {r.depth:g} m deep for {r.end:g} s "
                      f"(sqrt(2 g H) = {math.sqrt(2 * 9.81 * r.depth):.2f} m/s)")
     ax.legend(fontsize=8, ncol=2)
-    fig.tight_layout()
-    path = out / "rest_2d.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out, "rest_2d.png")

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..native import load_core
+from . import save_figure
 
 __all__ = ["H", "DENSITY", "BODY_FORCE", "ROWS", "LAWS", "ChannelResult", "exact", "measure",
            "table", "plot", "TOLERANCE"]
@@ -113,9 +114,4 @@ def plot(results: list[ChannelResult], out: str | Path) -> Path:
         ax.set_xlabel("u [m/s]")
         ax.set_ylabel("y/H")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(out) / "rheology_poiseuille.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out, "rheology_poiseuille.png")

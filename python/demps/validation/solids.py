@@ -46,7 +46,7 @@ from ..case import Case
 from ..geometry import KIND_FLUID, KIND_SOLID
 from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
-from . import potential_flow
+from . import potential_flow, save_figure
 from .dam_break import _read_reference, reference_dir
 
 FALLING_DATA = "wu2014_falling_solid_exp.csv"
@@ -300,11 +300,7 @@ def plot(results: list[SolidResult], out_dir: str | Path,
         ax.set_ylabel("block centre height [mm]")
         ax.set_title(f"Wu et al. (2014) {kind} block, demps rigid framework")
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        path = out / f"wu_{kind}_block.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        written.append(path)
+        written.append(save_figure(fig, out, f"wu_{kind}_block.png"))
     return written
 
 
