@@ -216,7 +216,7 @@ impl Couette {
         for &i in &particle {
             let i = i as usize;
             let mut f = Vector::<2>::zero();
-            for_each_pressure_neighbour(i, &pos, &kind, &nl, stencil, |j, r, d2, w| {
+            for_each_pressure_neighbour(i, &pos, &kind, &nl, stencil, |j, r, _d2, w| {
                 if kind[j] != Kind::Fluid {
                     return;
                 }

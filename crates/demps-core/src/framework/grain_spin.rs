@@ -104,7 +104,7 @@ pub fn spin_acceleration<const D: usize>(c: &SpinInput<D>, acc: &mut [Vector<D>]
         let mu_i = c.density[i] * c.viscosity[i];
         let mut sum = Vector::zero();
         let own = c.grain_of[i];
-        for_each_pressure_neighbour(i, c.pos, c.kind, c.nl, stencil, |j, r, d2, w| {
+        for_each_pressure_neighbour(i, c.pos, c.kind, c.nl, stencil, |j, r, _d2, w| {
             let mu = pair_viscosity(mu_i, c.density[j] * c.viscosity[j], c.kind[j].moves(), false);
             if own == NO_GRAIN && c.kind[i] == Kind::Fluid && c.grain_of[j] != NO_GRAIN {
                 // Grain j's surface velocity towards i (ê_ji = −r/|r|).
