@@ -1,16 +1,25 @@
 //! Space-filling-curve order of the particles (Morton / Z-order of their
-//! cells): particles close in space end up close in memory, so the
-//! neighbour loops of every operator read a few cache lines instead of
-//! scattered ones. The order is a function of the positions alone
-//! (ties by the current index), so a run stays deterministic.
+//! cells) within each kind: particles close in space end up close in
+//! memory, so the neighbour loops of every operator read a few cache lines
+//! instead of scattered ones. The kinds stay apart (fluid, then walls, then
+//! dummies, …, as the lattice is built): interleaving the walls and dummies
+//! with the fluid made the fluid's operator loops 18 % and the neighbour
+//! search 17 % slower in a whole 2D dam break, which cost more than the
+//! spatial order gained in CG (docs/performance.md). The order is a
+//! function of the kinds and positions alone (ties by the current index),
+//! so a run stays deterministic.
 
+use crate::particles::Kind;
 use crate::vector::Vector;
 
-/// Interleave the low 21 bits of each coordinate (3 × 21 = 63 bits; 2D
-/// uses 2 × 21).
+/// Bits of each cell coordinate: 3 × 20 = 60, which leaves the top bits of
+/// the key for the kind.
+const BITS: usize = 20;
+
+/// Interleave the low `BITS` bits of each coordinate.
 fn morton<const D: usize>(c: [u32; D]) -> u64 {
     let mut code = 0u64;
-    for bit in 0..21 {
+    for bit in 0..BITS {
         for (k, &ck) in c.iter().enumerate() {
             code |= (((ck >> bit) & 1) as u64) << (bit * D + k);
         }
@@ -18,13 +27,14 @@ fn morton<const D: usize>(c: [u32; D]) -> u64 {
     code
 }
 
-/// The order (new position k holds old index order[k]) that sorts `pos`
-/// along the Z-curve of cells of side `h` from `lo`.
-pub fn morton_order<const D: usize>(pos: &[Vector<D>], lo: Vector<D>, h: f64, keys: &mut Vec<(u64, u32)>, order: &mut Vec<u32>) {
+/// The order (new position k holds old index order[k]) that sorts the
+/// particles by `kind`, and each kind along the Z-curve of cells of side
+/// `h` from `lo`.
+pub fn morton_order<const D: usize>(pos: &[Vector<D>], kind: &[Kind], lo: Vector<D>, h: f64, keys: &mut Vec<(u64, u32)>, order: &mut Vec<u32>) {
     keys.clear();
-    keys.extend(pos.iter().enumerate().map(|(i, x)| {
-        let c: [u32; D] = std::array::from_fn(|k| ((x[k] - lo[k]) / h).floor().clamp(0.0, (1u32 << 21) as f64 - 1.0) as u32);
-        (morton(c), i as u32)
+    keys.extend(pos.iter().zip(kind).enumerate().map(|(i, (x, &k))| {
+        let c: [u32; D] = std::array::from_fn(|a| ((x[a] - lo[a]) / h).floor().clamp(0.0, ((1u32 << BITS) - 1) as f64) as u32);
+        (((k as u64) << (D * BITS)) | morton(c), i as u32)
     }));
     keys.sort_unstable();
     order.clear();
@@ -42,7 +52,18 @@ mod tests {
         assert_eq!(codes, vec![0, 1, 2, 3, 4]);
         let pos: Vec<Vector<2>> = [[1.5, 1.5], [0.5, 0.5], [1.5, 0.5], [0.5, 1.5]].iter().map(|&p| Vector(p)).collect();
         let (mut keys, mut order) = (vec![], vec![]);
-        morton_order(&pos, Vector([0.0, 0.0]), 1.0, &mut keys, &mut order);
+        morton_order(&pos, &[Kind::Fluid; 4], Vector([0.0, 0.0]), 1.0, &mut keys, &mut order);
         assert_eq!(order, vec![1, 2, 3, 0]);
+    }
+
+    #[test]
+    fn the_kinds_stay_apart_each_in_z_order() {
+        // A wall particle in the first cell comes after every fluid particle;
+        // the fluid and the walls are each in Z order.
+        let pos: Vec<Vector<2>> = [[0.5, 0.5], [1.5, 1.5], [0.5, 1.5], [1.5, 0.5]].iter().map(|&p| Vector(p)).collect();
+        let kind = [Kind::Wall, Kind::Fluid, Kind::Fluid, Kind::Wall];
+        let (mut keys, mut order) = (vec![], vec![]);
+        morton_order(&pos, &kind, Vector([0.0, 0.0]), 1.0, &mut keys, &mut order);
+        assert_eq!(order, vec![2, 1, 0, 3]);
     }
 }

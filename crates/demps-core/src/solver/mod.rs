@@ -646,11 +646,12 @@ impl<const D: usize> Simulation<D> {
         p.vel.copy_from_slice(&start.vel);
     }
 
-    /// Store the particles along the Z-curve of the neighbour cells.
+    /// Store each kind of particle along the Z-curve of the neighbour cells.
     fn reorder(&mut self) {
         let ws = &mut self.ws;
         let h = self.params.max_radius() + self.params.scheme.neighbour_skin * self.params.l0;
-        crate::neighbour::morton_order(&self.particles.pos, self.params.domain_min, h, &mut ws.order_keys, &mut ws.order);
+        let p = &self.particles;
+        crate::neighbour::morton_order(&p.pos, &p.kind, self.params.domain_min, h, &mut ws.order_keys, &mut ws.order);
         if ws.order.iter().enumerate().all(|(k, &i)| k == i as usize) {
             return;
         }
