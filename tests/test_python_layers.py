@@ -34,7 +34,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("run loop", ("demps.runner",)),
     ("simulations", ("demps.attachments", "demps.simulation", "demps.dem_simulation")),
     ("analysis", ("demps.plot", "demps.figures", "demps.info", "demps.validation",
-                  "demps.validation.correspondence", "demps.validation.couette", "demps.validation.dam_break",
+                  "demps.validation.correspondence", "demps.validation.coupling", "demps.validation.couette", "demps.validation.dam_break",
                   "demps.validation.hydrostatic",
                   "demps.validation.potential_flow", "demps.validation.pressure",
                   "demps.validation.pressure_noise", "demps.validation.rheology",

@@ -7,7 +7,7 @@
     demps plot RUN --contacts [--times T1,T2,...]
     demps plot RUN --probes
     demps plot RUN --movie [--color ...] [--frames ...] [--fps N]
-    demps validate [hydrostatic|dam_break|rest|pressure|pressure_noise|solids|waves|rheology|slump|couette|sps|sps_dam_break|viscous_term|all] [--schemes paper,modern] [--resolutions N,M] [--coarse] [--quiet]
+    demps validate [hydrostatic|dam_break|rest|pressure|pressure_noise|solids|coupling|waves|rheology|slump|couette|sps|sps_dam_break|viscous_term|all] [--schemes paper,modern] [--resolutions N,M] [--coarse] [--quiet]
     demps sweep SWEEP [--out DIR] [--scheduler ADDRESS] [--workers N] [--threads N] [--sequential] [--quiet]
     demps calibrate CAL [--out DIR] [--scheduler ADDRESS] [--workers N] [--threads N] [--sequential] [--quiet]
     demps cases
@@ -189,7 +189,9 @@ def build_parser() -> argparse.ArgumentParser:
                                        "pressure: the wall sensors of Lobovsky et al. 2014; pressure_noise: "
                                        "the 2D still tank at two fixed time steps, every step sampled, "
                                        "one scheme variant at a time (about 10 min); solids: "
-                                       "Wu et al.'s (2014) falling and floating blocks (rigid); waves: "
+                                       "Wu et al.'s (2014) falling and floating blocks (rigid); coupling: "
+                                       "a block heaved and a disk rising in deep water against "
+                                       "potential flow (about 15 min; --coarse: about 1 min); waves: "
                                        "a piston wavemaker against linear theory (about 3 min); rheology: "
                                        "plane Poiseuille flow of Bingham and power-law fluids "
                                        "against the closed forms, the bonded DEM lattice in "
@@ -209,7 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="dam break: a/l0 values (default: 25,50,100); with `validate "
                         "pressure`: H/l0 values, multiples of 30 (default: 30,60)")
     v.add_argument("--coarse", action="store_true",
-                   help="solids: the coarser of the two resolutions only (a few minutes); "
+                   help="solids, coupling: the coarsest resolution only (a few minutes); "
                         "slump: l0 = 1 cm only")
     v.add_argument("--end", type=_positive_float, metavar="T",
                    help="simulated end time in s (hydrostatic; pressure_noise: default 1, measured over its second half)")
@@ -298,8 +300,8 @@ def _plot_options(args) -> str | None:
 
 def _validate_options(args) -> str | None:
     """Options of `demps validate` that the chosen validation does not read."""
-    if args.coarse and args.name not in ("solids", "slump", "all"):
-        return "--coarse applies to `validate solids`, `slump` (or all) only"
+    if args.coarse and args.name not in ("solids", "coupling", "slump", "all"):
+        return "--coarse applies to `validate solids`, `coupling`, `slump` (or all) only"
     if args.resolutions is not None and args.name not in ("dam_break", "pressure", "all"):
         return "--resolutions applies to `validate dam_break`, `pressure` (or all) only"
     if args.end is not None and args.name not in ("hydrostatic", "rest", "pressure_noise",

@@ -52,6 +52,8 @@ from .dam_break import _read_reference, reference_dir
 FALLING_DATA = "wu2014_falling_solid_exp.csv"
 FLOATING_DATA = "wu2014_floating_solid_exp.csv"
 TANK_WIDTH = 0.150
+#: The floating block's density [kg/m^3].
+FLOATING_DENSITY = 800.52
 SAMPLE = 0.005
 PROMINENCE = 0.001
 FLOATING_MEAN_FROM = 0.6
@@ -134,7 +136,7 @@ def floating_case(l0: float = 0.002, scheme: str = "modern", gap: int = 0,
     w, h, depth = _round(0.049, l0), _round(0.024, l0), _round(0.052, l0)
     x0 = _round((_round(TANK_WIDTH, l0) - w) / 2, l0)
     y0 = gap * l0
-    d = _base("wu_floating_block", scheme, l0, depth, end, {"density": 800.52, "phase": "solid"})
+    d = _base("wu_floating_block", scheme, l0, depth, end, {"density": FLOATING_DENSITY, "phase": "solid"})
     d["geometry"] = {"tank": {"min": [0.0, 0.0], "max": [_round(TANK_WIDTH, l0), _round(0.14, l0)]},
                      "block": [*_water_around(x0, x0 + w, y0, y0 + h, depth, l0),
                                {"material": "block", "min": [x0, y0], "max": [x0 + w, y0 + h]}]}
@@ -260,7 +262,7 @@ def measure(case: Case, setup: Setup, *, threads: int | None = None,
 
 #: Wu's floating block as (PF) sees it: the experiment's tank and block, not
 #: a lattice's rounding of them.
-WU_FLOATING = potential_flow.Tank(TANK_WIDTH, 0.052, 0.049, 0.024, 800.52)
+WU_FLOATING = potential_flow.Tank(TANK_WIDTH, 0.052, 0.049, 0.024, FLOATING_DENSITY)
 
 
 @dataclass
@@ -435,6 +437,13 @@ class Settled:
     static_centre: float
     static_level: float
     heave_rms: float
+    #: Water left standing on the block's top (`water_on_top`), weight [N/m].
+    water_on_top: float = 0.0
+
+    @property
+    def water_on_top_draft(self) -> float:
+        """The draft [m] that weight adds: it over rho_w g w."""
+        return self.water_on_top / (1000.0 * 9.81 * self.block[0])
 
 
 def static_floating(case_setup: Setup, tank_width: float) -> tuple[float, float]:
@@ -442,9 +451,22 @@ def static_floating(case_setup: Setup, tank_width: float) -> tuple[float, float]
     (rho_b/rho_w) h, and the water's area, the tank's to the still depth
     less the block's (all under water at the start), unchanged."""
     w, h = case_setup.block
-    draft = 800.52 / 1000.0 * h
+    draft = FLOATING_DENSITY / 1000.0 * h
     level = (tank_width * case_setup.depth - w * h + w * draft) / tank_width
     return level - draft + h / 2, level
+
+
+def water_on_top(sim: Simulation) -> float:
+    """The weight [N/m] of the water particles standing on the body's top:
+    centres over its width, not below its top row. A particle method's
+    single particles on a flat top have no neighbours beside them and no
+    pressure gradient along it, so they do not drain (docs/validation.md)."""
+    x, kind, l0 = sim.positions(), sim.kind(), sim.case.l0
+    body = x[kind == KIND_SOLID]
+    lo, hi, top = body[:, 0].min() - l0 / 2, body[:, 0].max() + l0 / 2, body[:, 1].max()
+    water = x[kind == KIND_FLUID]
+    on = (water[:, 1] > top - 0.25 * l0) & (water[:, 0] > lo) & (water[:, 0] < hi)
+    return float(on.sum()) * l0 ** 2 * 1000.0 * 9.81
 
 
 def settled(l0: float, scheme: str = "modern", *, threads: int | None = None) -> Settled:
@@ -452,7 +474,7 @@ def settled(l0: float, scheme: str = "modern", *, threads: int | None = None) ->
     heave has died down, read every 2 SAMPLE s."""
     case, setup = floating_case(l0, scheme, gap=1, end=SETTLED_END)
     sim = Simulation.from_case(case, threads=threads)
-    centre, level, k = [], [], 0
+    centre, level, on_top, k = [], [], [], 0
     while sim.time < SETTLED_END - 1e-9:
         k += 1
         sim.advance(k * SAMPLE * 2)
@@ -460,9 +482,11 @@ def settled(l0: float, scheme: str = "modern", *, threads: int | None = None) ->
             x = sim.positions()[sim.kind() == KIND_SOLID, 0]
             centre.append(sim.core.rigid_bodies()[0]["centroid"][1])
             level.append(water_level(sim, x.min() - l0 / 2, x.max() + l0 / 2))
+            on_top.append(water_on_top(sim))
     c = np.array(centre)
     sc, sl = static_floating(setup, case.tank.max[0] - case.tank.min[0])
-    return Settled(l0, setup.block, float(c.mean()), float(np.mean(level)), sc, sl, float(c.std()))
+    return Settled(l0, setup.block, float(c.mean()), float(np.mean(level)), sc, sl, float(c.std()),
+                   float(np.mean(on_top)))
 
 
 def settled_table(results: list[Settled]) -> str:
@@ -471,12 +495,15 @@ def settled_table(results: list[Settled]) -> str:
              "(draft (rho_b/rho_w) h, the water's area kept; the experiment's mean after 0.6 s "
              "is 43.9 mm):", "",
              "| l0 [mm] | block [mm] | centre [mm] | static [mm] | gap [mm] | water level [mm] | "
-             "static [mm] | gap [mm] | heave rms [mm] |", "|---|---|---|---|---|---|---|---|---|"]
+             "static [mm] | gap [mm] | heave rms [mm] | water standing on the block [% of its weight] "
+             "| the draft it adds [mm] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     lines += [f"| {r.l0 * 1e3:g} | {r.block[0] * 1e3:g} x {r.block[1] * 1e3:g} | "
               f"{r.centre * 1e3:.2f} | {r.static_centre * 1e3:.2f} | "
               f"{(r.centre - r.static_centre) * 1e3:+.2f} | {r.level * 1e3:.2f} | "
               f"{r.static_level * 1e3:.2f} | {(r.level - r.static_level) * 1e3:+.2f} | "
-              f"{r.heave_rms * 1e3:.2f} |" for r in results]
+              f"{r.heave_rms * 1e3:.2f} | "
+              f"{100 * r.water_on_top / (FLOATING_DENSITY * 9.81 * r.block[0] * r.block[1]):.1f} | "
+              f"{r.water_on_top_draft * 1e3:.2f} |" for r in results]
     return "\n".join(lines + [""])
 
 

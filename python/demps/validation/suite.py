@@ -2,7 +2,7 @@
 progress of the whole.
 
 Each section (hydrostatic, rest, pressure_noise, dam_break, pressure,
-solids, waves, rheology, slump, couette, sps, sps_dam_break, viscous_term) is a list of sub-runs, one per shipped case variant (scheme,
+solids, coupling, waves, rheology, slump, couette, sps, sps_dam_break, viscous_term) is a list of sub-runs, one per shipped case variant (scheme,
 resolution, time step, experiment), and a finish that draws its figures
 and rewrites its table in the markdown file. The sub-runs are planned
 first, so that the progress can say "sub-run 3 of 12" and an ETA for the
@@ -29,13 +29,13 @@ from ..geometry import build_particles
 from ..native import is_simulation_error
 from ..progress import Overall
 from ..shipped import case_path
-from . import (correspondence, couette, dam_break, hydrostatic, pressure, pressure_noise,
+from . import (correspondence, coupling, couette, dam_break, hydrostatic, pressure, pressure_noise,
                rheology, slump, solids, turbulence, viscous_term, waves)
 
 __all__ = ["SECTIONS", "Job", "Section", "plan", "cost", "run"]
 
 #: The sections in the order `demps validate all` runs them.
-SECTIONS = ("hydrostatic", "rest", "pressure_noise", "dam_break", "pressure", "solids", "waves",
+SECTIONS = ("hydrostatic", "rest", "pressure_noise", "dam_break", "pressure", "solids", "coupling", "waves",
             "rheology", "slump", "couette", "sps", "sps_dam_break", "viscous_term")
 
 
@@ -237,6 +237,33 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
             dam_break.write_section(doc, "lump_pressure", solids.lump_pressure_table(lumps))
             dam_break.write_section(doc, "settled", solids.settled_table(rest))
         sections.append(Section("solids", jobs, finish))
+
+    if want("coupling"):
+        jobs = []
+        for l0 in coupling.HEAVE_L0[:1] if coarse else coupling.HEAVE_L0:
+            def measure_heave(l0=l0):
+                res = coupling.heave(l0, **{"threads": threads})
+                print(f"demps: heave (l0 = {l0:g} m): added mass {res.added_mass:.3f} kg/m "
+                      f"({100 * res.added_mass_error:+.1f} % of potential flow), damping "
+                      f"c/(m_a omega) {res.damping_ratio:.3f}", flush=True)
+                return res
+            jobs.append(Job(f"coupling: heave, l0 = {l0:g} m", coupling.heave_case(l0), measure_heave))
+        for label, keys in coupling.RISE_VARIANTS:
+            sizes = coupling.RISE_L0 if keys is None else coupling.RISE_L0[1:2]
+            for l0 in sizes[:1] if coarse else sizes:
+                def measure_rise(l0=l0, label=label, keys=keys):
+                    res = coupling.rise(l0, keys=keys, label=label, threads=threads)
+                    print(f"demps: rise ({label}, l0 = {l0:g} m): {res.y_end:.3f} of potential "
+                          f"flow's rise, speed {res.v_end:.3f}", flush=True)
+                    return res
+                jobs.append(Job(f"coupling: rise ({label}), l0 = {l0:g} m", coupling.rise_case(l0),
+                                measure_rise))
+
+        def finish_coupling(results):
+            dam_break.write_section(doc, "coupling", "\n\n".join((
+                coupling.heave_table([r for r in results if isinstance(r, coupling.Heave)]),
+                coupling.rise_table([r for r in results if isinstance(r, coupling.Rise)]))))
+        sections.append(Section("coupling", jobs, finish_coupling))
     if want("waves"):
         jobs = []
         for name in ("piston_waves", "flap_waves"):
