@@ -191,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
                                        "one scheme variant at a time (about 10 min); solids: "
                                        "Wu et al.'s (2014) falling and floating blocks (rigid); coupling: "
                                        "a block heaved and a disk rising in deep water against "
-                                       "potential flow (about 15 min; --coarse: about 1 min); waves: "
+                                       "potential flow (about 20 min; --coarse: about 2 min); waves: "
                                        "a piston wavemaker against linear theory (about 3 min); rheology: "
                                        "plane Poiseuille flow of Bingham and power-law fluids "
                                        "against the closed forms, the bonded DEM lattice in "
