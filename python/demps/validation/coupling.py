@@ -33,6 +33,7 @@ import numpy as np
 
 from ..case import Case
 from ..geometry import KIND_FLUID
+from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
 from . import potential_flow
 from .solids import FLOATING_DENSITY, TANK_WIDTH, _water_around
@@ -124,18 +125,33 @@ def fit_heave(t: np.ndarray, force: np.ndarray, amplitude: float, period: float
     return float(ma), float(c), float(f0), resid
 
 
-def heave(l0: float, *, period: float = HEAVE_PERIOD, periods: int = HEAVE_PERIODS,
-          threads: int | None = None) -> Heave:
-    case = heave_case(l0, period=period, periods=periods)
-    sim = Simulation.from_case(case, threads=threads)
-    fit_from = period * 1.5   # after the ramp and half a period of settling
-    t, f = [], []
+def _run(case: Case, threads: int | None, quiet: bool) -> tuple[Simulation, np.ndarray, float]:
+    """Run `case` to its end with progress; the first body's bodies.csv rows
+    of every step (columns `Simulation.body_columns`) and its starting
+    height."""
+    with setup_stage(case.name, case.estimated_particles, quiet=quiet):
+        sim = Simulation.from_case(case, threads=threads)
+    y0 = sim.core.rigid_bodies()[0]["centroid"][-1]
+    reporter = make_reporter(sim.time, case.time.end, quiet=quiet)
+    rows = []
     while sim.time < case.time.end - 1e-9:
-        sim.step()
-        if sim.time > fit_from:
-            t.append(sim.time)
-            f.append(sim.core.rigid_bodies()[0]["force"][1])
-    ma, c, f0, resid = fit_heave(np.array(t), np.array(f), HEAVE_AMPLITUDE, period)
+        # By steps, not to set times: landing on them would insert short steps.
+        chunk = sim.advance(case.time.end, max_steps=20)
+        reporter.update(sim.time, chunk, sim.step_count)
+        rows.append(sim.take_body_rows())
+    reporter.close()
+    r = np.concatenate(rows)
+    return sim, r[r[:, sim.body_columns.index("body")] == 0], y0
+
+
+def heave(l0: float, *, period: float = HEAVE_PERIOD, periods: int = HEAVE_PERIODS,
+          threads: int | None = None, quiet: bool = True) -> Heave:
+    case = heave_case(l0, period=period, periods=periods)
+    sim, rows, _ = _run(case, threads, quiet)
+    cols = sim.body_columns
+    t, f = rows[:, cols.index("time")], rows[:, cols.index("fy")]
+    keep = t > period * 1.5   # after the ramp and half a period of settling
+    ma, c, f0, resid = fit_heave(t[keep], f[keep], HEAVE_AMPLITUDE, period)
     w, h = _round(0.049, l0), _round(0.024, l0)
     depth = _round(HEAVE_DEPTH, l0)
     tank = potential_flow.Tank(_round(TANK_WIDTH, l0), depth, w, h, FLOATING_DENSITY)
@@ -206,19 +222,15 @@ class Rise:
 
 
 def rise(l0: float, *, keys: dict | None = None, label: str = "modern",
-         threads: int | None = None) -> Rise:
+         threads: int | None = None, quiet: bool = True) -> Rise:
     """The disk's rise (`keys`: scheme keys changed from the preset)."""
     case = rise_case(l0)
     if keys:
         case = case.with_overrides(keys=keys)
-    sim = Simulation.from_case(case, threads=threads)
-    y0 = sim.core.rigid_bodies()[0]["centroid"][1]
-    t, y = [0.0], [0.0]
-    while sim.time < case.time.end - 1e-9:
-        sim.step()
-        t.append(sim.time)
-        y.append(sim.core.rigid_bodies()[0]["centroid"][1] - y0)
-    t, y = np.array(t), np.array(y)
+    sim, rows, y0 = _run(case, threads, quiet)
+    cols = sim.body_columns
+    t = np.concatenate([[0.0], rows[:, cols.index("time")]])
+    y = np.concatenate([[0.0], rows[:, cols.index("y")] - y0])
     a, half = potential_acceleration(), RISE_END / 2
     body = sim.core.rigid_bodies()[0]
     water = sim.kind() == KIND_FLUID

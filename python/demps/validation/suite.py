@@ -242,7 +242,7 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
         jobs = []
         for l0 in coupling.HEAVE_L0[:1] if coarse else coupling.HEAVE_L0:
             def measure_heave(l0=l0):
-                res = coupling.heave(l0, **{"threads": threads})
+                res = coupling.heave(l0, **kw)
                 print(f"demps: heave (l0 = {l0:g} m): added mass {res.added_mass:.3f} kg/m "
                       f"({100 * res.added_mass_error:+.1f} % of potential flow), damping "
                       f"c/(m_a omega) {res.damping_ratio:.3f}", flush=True)
@@ -252,7 +252,7 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
             sizes = coupling.RISE_L0 if keys is None else coupling.RISE_L0[1:2]
             for l0 in sizes[:1] if coarse else sizes:
                 def measure_rise(l0=l0, label=label, keys=keys):
-                    res = coupling.rise(l0, keys=keys, label=label, threads=threads)
+                    res = coupling.rise(l0, keys=keys, label=label, **kw)
                     print(f"demps: rise ({label}, l0 = {l0:g} m): {res.y_end:.3f} of potential "
                           f"flow's rise, speed {res.v_end:.3f}", flush=True)
                     return res
