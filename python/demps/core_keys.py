@@ -49,6 +49,7 @@ KEYS = [
     {'key': 'sps_filter_width', 'case_key': 'scheme.sps_filter_width', 'type': 'float', 'choices': None, 'default_from': 'preset', 'default': None},
     {'key': 'reorder_interval', 'case_key': 'scheme.reorder_interval', 'type': 'int', 'choices': None, 'default_from': 'fixed', 'default': 0},
     {'key': 'transpose_limit', 'case_key': 'scheme.transpose_limit', 'type': 'bool', 'choices': None, 'default_from': 'fixed', 'default': False},
+    {'key': 'viscous_correction', 'case_key': 'scheme.viscous_correction', 'type': 'bool', 'choices': None, 'default_from': 'fixed', 'default': False},
     {'key': 'domain_min', 'case_key': None, 'type': 'vector', 'choices': None, 'default_from': 'required', 'default': None},
     {'key': 'domain_max', 'case_key': None, 'type': 'vector', 'choices': None, 'default_from': 'required', 'default': None},
     {'key': 'escape_height', 'case_key': None, 'type': 'float', 'choices': None, 'default_from': 'fixed', 'default': inf},

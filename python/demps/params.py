@@ -405,6 +405,14 @@ PARAMS: list[Param] = [
               "not thrown apart at impact. Off by default: the mixture's results as measured "
               "before it (docs/physics.md section 20.5).",
           equation="mu_T = min(mu_app, 0.2 rho l0^2 / dt)"),
+    _core_param("scheme", "viscous_correction", None,
+          doc="framework = \"mixture\": the pressure correction's velocity -dt grad p/rho "
+              "passes through the implicit viscous operator before it moves the particles, "
+              "so a Bingham plug resists the pressure's particle-scale noise as it resists "
+              "any other force; without it a deposit at rest creeps by dt grad p'/rho "
+              "(the Bingham slump, docs/physics.md section 20.6). Off by default: the "
+              "mixture's results as measured before it.",
+          equation="(rho/dt) du' - div(mu grad du') = (rho/dt) du, du = -dt grad p/rho"),
     _core_param("scheme", "neighbour_skin", "l0", range=NON_NEGATIVE,
           doc="Extra radius of the neighbour list, so one list built at r^n also serves r*."),
     # [particles]

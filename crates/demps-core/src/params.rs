@@ -81,6 +81,10 @@ pub struct Params<const D: usize> {
     /// explicit limit 0.2 ρ l0²/Δt (docs/physics.md §20.5); false: the
     /// full μ_app, unstable in a stiff plug at a Δt above that limit.
     pub transpose_limit: bool,
+    /// The mixture's pressure correction −Δt∇p/ρ passes through the
+    /// implicit viscous operator before it moves the particles
+    /// (docs/physics.md §20.6); false: the plain correction.
+    pub viscous_correction: bool,
 }
 
 impl<const D: usize> Params<D> {
@@ -371,6 +375,8 @@ keys! {
     reorder_interval: u64 => reorder_interval, [in scheme], Fixed = 0u64;
     // Off: the mixture runs as measured before the limit (golden states).
     transpose_limit: bool => transpose_limit, [in scheme], Fixed = false;
+    // Off: the mixture's results as measured before it (golden states).
+    viscous_correction: bool => viscous_correction, [in scheme], Fixed = false;
     domain_min: Vector<D> => domain_min, [computed], Required;
     domain_max: Vector<D> => domain_max, [computed], Required;
     // Never: the front sets the top of an open tank.
@@ -437,6 +443,7 @@ impl<const D: usize> Params<D> {
             escape_height: f64::NAN,
             reorder_interval: 0,
             transpose_limit: false,
+            viscous_correction: false,
         }
     }
 }

@@ -27,6 +27,7 @@ fn solids<const D: usize>(sites: &[[i32; D]], origin: [f64; D], vel: impl Fn(Vec
         escape_height: f64::INFINITY,
         reorder_interval: 25,
         transpose_limit: false,
+        viscous_correction: false,
     };
     Simulation::new(p, params).unwrap()
 }
@@ -159,6 +160,7 @@ fn lump_sim(dem: Option<(f64, bool)>) -> Simulation<2> {
         escape_height: f64::INFINITY,
         reorder_interval: 25,
         transpose_limit: false,
+        viscous_correction: false,
     };
     let mut s = Simulation::new(p, params).unwrap();
     if let Some((radius, apply)) = dem {

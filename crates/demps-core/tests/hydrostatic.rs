@@ -64,6 +64,7 @@ fn tank<const D: usize>(nx: usize, nz: usize, l0: f64) -> (Particles<D>, Params<
                     escape_height: f64::INFINITY,
                     reorder_interval: 25,
                     transpose_limit: false,
+                    viscous_correction: false,
                 };
                 params.gravity[D - 1] = -9.81;
                 return (p, params);

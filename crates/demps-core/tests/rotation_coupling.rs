@@ -39,6 +39,7 @@ fn patch(coupling: bool) -> Simulation<2> {
         escape_height: f64::INFINITY,
         reorder_interval: 0,
         transpose_limit: false,
+        viscous_correction: false,
     };
     let mut s = Simulation::new(p, params).unwrap();
     let (mass, radius) = (2650.0 * L0 * L0, 0.5 * L0);

@@ -753,6 +753,7 @@ mod tests {
             escape_height,
             reorder_interval: 0,
             transpose_limit: false,
+            viscous_correction: false,
         };
         Simulation::new(p, params).unwrap()
     }
