@@ -314,17 +314,18 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
 
     if want("slump"):
         jobs = []
-        for l0, m in slump.VARIANTS[:1] if coarse else slump.VARIANTS:
-            case = slump.slump_case(l0, m)
+        for l0, m, vc in slump.VARIANTS[:1] if coarse else slump.VARIANTS:
+            case = slump.slump_case(l0, m, viscous_correction=vc)
+            name = f"l0 = {1000 * l0:g} mm, m = {m:g} s" + ("" if vc else ", plain correction")
 
-            def measure_slump(case=case, l0=l0, m=m):
+            def measure_slump(case=case, name=name):
                 res = slump.measure(case, **kw)
-                print(f"demps: Bingham slump, l0 = {1000 * l0:g} mm, m = {m:g} s: run-out "
+                print(f"demps: Bingham slump, {name}: run-out "
                       f"{res.runout:.4f} m at {res.end:g} s (static profile {res.runout_exact:.4f}, "
                       f"{100 * res.deviation:+.1f} %), surface L2 {100 * res.profile_error:.1f} %, "
                       f"front's advance in the last second {1000 * res.creep:.1f} mm", flush=True)
                 return res
-            jobs.append(Job(f"slump: l0 = {1000 * l0:g} mm, m = {m:g} s", case, measure_slump))
+            jobs.append(Job(f"slump: {name}", case, measure_slump))
 
         def finish_slump(results):
             slump.plot(results, out)
