@@ -30,7 +30,9 @@
 //! c_ij (p_i − p_j)/ρ_i = −c_ij (u*_i/Δt)·r_ij hold no unknown, so they go
 //! to the right-hand side, + (u*_i/Δt)·Σ_wall c r, and leave the matrix as
 //! it is without the wall (symmetric, weakly diagonally dominant, made
-//! definite by the free surface's Dirichlet rows).
+//! definite by the free surface's Dirichlet rows). A ghost-surface row has
+//! no source, so no flux of u* either: its mirror values carry the
+//! hydrostatic slope ρ_i g·r_ij, + g·Σ_wall c r (a shoreline's film).
 //!
 //! [`SurfaceGhost`]: super::ghost::SurfaceGhost
 //! [`SurfaceCondition`]: crate::scheme::SurfaceCondition
@@ -99,13 +101,25 @@ pub struct WallNeumann<'a, const D: usize> {
     pub terms: &'a [WallTerms<D>],
     pub vel: &'a [Vector<D>],
     pub dt: f64,
+    /// Body force per unit mass [m/s²]: the mirror values of a surface row.
+    pub gravity: Vector<D>,
 }
 
 impl<const D: usize> WallNeumann<'_, D> {
-    /// (u*_i/Δt)·Σ_wall c r: the mirror values' part of row i.
+    /// (u*_i/Δt)·Σ_wall c r: the mirror values' part of an interior row.
     #[inline]
     pub fn rhs(&self, i: usize) -> f64 {
         self.vel[i].dot(&self.terms[i].lap1) / self.dt
+    }
+
+    /// g·Σ_wall c r: the mirror values' part of a ghost-surface row. Its
+    /// row carries no source (no divergence of u*), so it carries no flux
+    /// of u* through the wall either: what stays of the wall is the
+    /// pressure's own slope there, the hydrostatic ρ g·n, which keeps the
+    /// row exact for a hydrostatic field (as the ghosts are).
+    #[inline]
+    pub fn surface_rhs(&self, i: usize) -> f64 {
+        self.gravity.dot(&self.terms[i].lap1)
     }
 }
 
@@ -210,7 +224,7 @@ impl PressureSystem {
             let i = particle_of[r] as usize;
             *b = if surface[i] { 0.0 } else { source(i) };
             if let Some(wn) = &wall {
-                *b += wn.rhs(i);
+                *b += if surface[i] { wn.surface_rhs(i) } else { wn.rhs(i) };
             }
             if inp.fixed.is_some() {
                 *b += given_neighbours(inp, i, &stencil);
@@ -392,6 +406,67 @@ mod tests {
         for i in (0..n).filter(|&i| pos[i][1] == top && (4..nx - 4).contains(&(i % nx))) {
             assert!(surface[i]);
             assert!(ap[i].abs() < 1e-9 * m.val[m.row_ptr[i]..m.row_ptr[i + 1]].iter().map(|v| v.abs() * 9810.0 * l0).sum::<f64>(), "row {i}: {}", ap[i]);
+        }
+    }
+
+    #[test]
+    fn a_surface_row_at_a_surface_wall_is_exact_for_the_hydrostatic_field_whatever_its_velocity() {
+        // A film 3 spacings thick on a surface-wall floor: its top row is
+        // surface, and the floor's sites are within reach of it. Its
+        // particles move into the floor at 0.5 m/s (a film meeting the
+        // wall): the surface rows carry no source, so their wall mirror is
+        // the hydrostatic ρ g·n (§18.4), not the flux of u*.
+        use crate::boundary::{SurfaceWalls, WallTables};
+        let (l0, re, re_n, dt) = (0.01, 0.031, 0.021, 1e-3);
+        let (nx, ny) = (30usize, 3usize);
+        let pos: Vec<Vector<2>> = (0..nx * ny).map(|k| Vector([(k % nx) as f64 * l0, ((k / nx) as f64 + 0.5) * l0])).collect();
+        let n = pos.len();
+        let kind = vec![Kind::Fluid; n];
+        let mut nl = NeighbourList::default();
+        nl.build(&pos, Vector([-0.1, -0.1]), Vector([0.4, 0.2]), re);
+        let r = LatticeReference::compute::<2>(l0, re);
+        let laplacian = LaplacianWeights { form: Laplacian::Standard, re, coeff: 4.0 / (r.lambda * r.n0) };
+        let walls = SurfaceWalls::new(&[Vector([0.0, 0.0])], &[Vector([0.0, 1.0])], WallTables::compute::<2>(l0, re_n, &laplacian)).unwrap();
+        let terms: Vec<_> = pos.iter().map(|x| walls.terms(x)).collect();
+        // The surface test at the scheme's number-density radius (2.1 l0):
+        // only the top row misses neighbours.
+        let mut nd = vec![0.0; n];
+        number_density(&pos, &nl, re_n, &mut nd);
+        nd.iter_mut().zip(&terms).for_each(|(v, t)| *v += t.z);
+        let mut surface = vec![false; n];
+        flag_by_number_density(&kind, &nd, 0.97, LatticeReference::compute::<2>(l0, re_n).n0, &mut surface);
+        let g = Vector([0.0, -9.81]);
+        let vel: Vec<Vector<2>> = (0..n).map(|_| Vector([0.3, -0.5]) + g * dt).collect();
+        let inp = PpeInput {
+            pos: &pos,
+            kind: &kind,
+            density: &vec![1000.0; n],
+            free_surface: &surface,
+            nl: &nl,
+            laplacian,
+            pair_density: PairDensity::Arithmetic,
+            compressibility_diag: 0.0,
+            ghost: Some(SurfaceGhost::compute::<2>(&laplacian, l0)),
+            wall: Some(WallNeumann { terms: &terms, vel: &vel, dt, gravity: g }),
+            fixed: None,
+        };
+        let mut sys = PressureSystem::default();
+        sys.assemble(&inp, &vec![0.0; n], |_| 0.0);
+        let m = &sys.matrix;
+        // p = 1000 g (H − y), zero l0/2 above the top row.
+        let top = (ny as f64 - 0.5) * l0;
+        let p: Vec<f64> = pos.iter().map(|x| 9810.0 * (top + 0.5 * l0 - x[1])).collect();
+        let mut ap = vec![0.0; n];
+        m.spmv(&p, &mut ap);
+        let mid = |i: usize| (4..nx - 4).contains(&(i % nx));
+        let rows: Vec<usize> = (0..n).filter(|&i| surface[i] && mid(i)).collect();
+        assert_eq!(rows.len(), nx - 8, "the top row is surface, the rows below are not");
+        for i in rows {
+            assert!(terms[i].lap1.norm() > 0.0, "row {i} sees the floor");
+            let scale = m.val[m.row_ptr[i]..m.row_ptr[i + 1]].iter().map(|v| v.abs() * 9810.0 * l0).sum::<f64>();
+            assert!((ap[i] - sys.rhs[i]).abs() < 1e-9 * scale, "row {i}: A p = {}, b = {}", ap[i], sys.rhs[i]);
+            // The flux of u* would have put (u*/Δt)·L there: 50 times g·L.
+            assert!((inp.wall.unwrap().rhs(i) - sys.rhs[i]).abs() > 10.0 * sys.rhs[i].abs());
         }
     }
 

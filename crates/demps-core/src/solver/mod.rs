@@ -591,7 +591,7 @@ impl<const D: usize> Simulation<D> {
     /// solution scattered to the particles.
     fn solve_pressure_with(&mut self, k: &Constants, dt: f64, fixed: Option<&[f64]>, sw: &mut Stopwatch) -> Result<Solved> {
         let wall = self.walls.as_ref().map(|_| &self.ws.wall[..]);
-        let input = PressureInput { nl: &self.neighbours.list, scheme: &self.params.scheme, laplacian: self.laplacian, ghost: self.ghost, n0: k.n0, re_n: k.re_n, dt, wall, fixed };
+        let input = PressureInput { nl: &self.neighbours.list, scheme: &self.params.scheme, laplacian: self.laplacian, ghost: self.ghost, n0: k.n0, re_n: k.re_n, dt, wall, fixed, gravity: self.params.gravity };
         self.pressure.assemble(&self.particles, &input, &mut self.ws.dn_dt);
         sw.lap(Phase::PpeAssembly);
         self.pressure.precondition(&self.params.ppe, D);

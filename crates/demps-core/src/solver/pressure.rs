@@ -20,6 +20,7 @@ use crate::neighbour::NeighbourList;
 use crate::params::{amg_from_rows, PpeParams, Preconditioner as PrecondKind};
 use crate::particles::Particles;
 use crate::scheme::{Scheme, SourceTerm};
+use crate::vector::Vector;
 
 /// The preconditioner set up for the current system.
 #[derive(Clone, Copy, Default, PartialEq)]
@@ -74,6 +75,8 @@ pub(crate) struct PressureInput<'a, const D: usize> {
     pub wall: Option<&'a [WallTerms<D>]>,
     /// Pressures given in advance (NaN: unknown), or None (`PpeInput::fixed`).
     pub fixed: Option<&'a [f64]>,
+    /// Body force per unit mass [m/s²] (the surface rows' wall mirror).
+    pub gravity: Vector<D>,
 }
 
 impl PressureSolver {
@@ -93,7 +96,7 @@ impl PressureSolver {
             pair_density: scheme.pair_density,
             compressibility_diag: scheme.compressibility / (t * t),
             ghost: c.ghost.map(|g| g.ppe),
-            wall: c.wall.map(|terms| WallNeumann { terms, vel: &p.vel, dt }),
+            wall: c.wall.map(|terms| WallNeumann { terms, vel: &p.vel, dt, gravity: c.gravity }),
             fixed: c.fixed,
         };
         let nstar = &p.number_density;
