@@ -115,6 +115,23 @@ def test_still_water_over_a_sloped_bed_of_surface_walls_stays_at_rest():
     assert r.max_rms_speed < 0.1, r.max_rms_speed
 
 
+def test_still_water_meeting_a_surface_beach_stays_still():
+    """Still water 6 cm deep meeting a 1:5 surface beach (a shoreline), the
+    modern scheme's ghost surface, 1 s (validation/surface_walls.py's
+    shoreline). With the wall's full Neumann flux in the surface rows the
+    thin film's particles were thrown up the slope and the run stopped at
+    0.3 s (2 m/s); with the hydrostatic mirror there (docs/physics.md
+    §18.4) it measures 0.29 m/s largest, rms 0.068 m/s at 1 s, as the beach
+    of wall particles (0.29, 0.070). Bounds: about 1.5 times those, below a
+    third of sqrt(2 g h) = 1.08 m/s."""
+    from demps.validation.surface_walls import shoreline
+
+    top, last, rms, how = shoreline("polygon", end=1.0)
+    assert how == "ran", how
+    assert top < 0.45, top
+    assert rms < 0.1, rms
+
+
 def ramp_mesh(path: Path) -> Path:
     """A 1:2 ramp (a triangular prism) from x = 0.06 m, reaching past the
     tank's side walls in y, as an STL."""

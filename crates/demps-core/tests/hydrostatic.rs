@@ -233,10 +233,12 @@ fn run_still<const D: usize>(nx: usize, nz: usize, t_end: f64, window: f64, sche
     (err, spread, vmax)
 }
 
-// Tolerances: the same harness with particle walls gives L2 errors 0.022
-// (2D) and 0.053 (3D), spreads 0.03 and 0.05 ρgH and end speeds 0.13 and
-// 0.18 m/s (`compare_wall_models`); surface walls measure 0.031 and 0.105,
-// 0.12 and 0.25 ρgH, 0.18 and 0.37 m/s (docs/physics.md §18.7). The bounds
+// Tolerances: the same harness with particle walls gives L2 errors 0.010
+// (2D) and 0.086 (3D), spreads 0.020 and 0.051 ρgH and end speeds 0.13 and
+// 0.17 m/s (`compare_wall_models`); surface walls measure 0.010 and 0.049,
+// 0.024 and 0.065 ρgH, 0.10 and 0.18 m/s (docs/physics.md §18.7; before
+// the surface rows' hydrostatic mirror 0.031 and 0.105, 0.12 and 0.25 ρgH,
+// 0.18 and 0.37 m/s, which set the bounds). The bounds
 // are those with a margin of about half: the wall carries the hydrostatic
 // load to within 5 % (2D) and 15 % (3D), and the water stays below 20 % and
 // 30 % of sqrt(2 g H) = 1.98 m/s at its fastest particle.

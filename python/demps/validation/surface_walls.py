@@ -27,13 +27,13 @@ import numpy as np
 
 from ..case import Case, load_case
 from ..geometry import KIND_FLUID
-from ..output import RunOutput
+from ..output import RunOutput, read_pvd, read_vtu
 from ..simulation import Simulation
 from ..shipped import case_path
 from . import hydrostatic
 from .waves import fit
 
-__all__ = ["still_slope", "ramp_3d", "still_rows", "shoreline", "gauge_heights", "main"]
+__all__ = ["still_slope", "ramp_3d", "still_rows", "shoreline", "gauge_heights", "run_up", "main"]
 
 #: The 2D bed's polygon (the plane's solid within the tank).
 BED = [[0.2, 0.0], [0.5, 0.0], [0.5, 0.06]]
@@ -82,13 +82,14 @@ def ramp_3d(kind: str, folder: Path, end: float = 1.0) -> Case:
     return Case.from_dict(d, source=str(Path(folder) / "ramp_3d.toml"))
 
 
-def still_rows(threads: int | None = None) -> list[str]:
-    """The still-water table's rows: each variant run and measured."""
+def still_rows(threads: int | None = None, surface_only: bool = False) -> list[str]:
+    """The still-water table's rows: each variant run and measured (the
+    surface walls' only if `surface_only`)."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        cases = [(f"2D 1:5 bed, {k}", still_slope(k)) for k in ("plane", "polygon", "particles")]
-        cases += [(f"3D 1:2 ramp, {k}", ramp_3d(k, Path(tmp))) for k in ("plane", "mesh",
-                                                                           "particles")]
+        tail = () if surface_only else ("particles",)
+        cases = [(f"2D 1:5 bed, {k}", still_slope(k)) for k in ("plane", "polygon", *tail)]
+        cases += [(f"3D 1:2 ramp, {k}", ramp_3d(k, Path(tmp))) for k in ("plane", "mesh", *tail)]
         for name, case in cases:
             t0 = clock.perf_counter()
             n = case.estimated_particles
@@ -100,11 +101,12 @@ def still_rows(threads: int | None = None) -> list[str]:
 
 
 def shoreline(kind: str, scheme: dict | None = None, end: float = 1.0,
-              threads: int | None = None) -> tuple[float, float, str]:
+              threads: int | None = None) -> tuple[float, float, float, str]:
     """Still water 6 cm deep meeting a 1:5 beach from x = 0.1 m at
     x = 0.4 m (a shoreline), `kind` "polygon" (a surface wall) or
     "particles", with the [scheme] keys `scheme`: (largest speed over the
-    run [m/s], rms speed at the end [m/s], how it ended)."""
+    run [m/s], largest speed at the end [m/s], rms speed at the end
+    [m/s], how it ended)."""
     surface = kind != "particles"
     shape = {"type": "polygon", "wall": True, "vertices": [[0.1, 0.0], [0.6, 0.0], [0.6, 0.1]],
              **({"walls": "surface"} if surface else {})}
@@ -117,16 +119,17 @@ def shoreline(kind: str, scheme: dict | None = None, end: float = 1.0,
                       "shape": [shape]}}
     sim = Simulation.from_case(Case.from_dict(d, source="shoreline.toml"), threads=threads)
     fluid = sim.kind() == KIND_FLUID
-    top, t, rms = 0.0, 0.0, 0.0
+    top, last, t, rms = 0.0, 0.0, 0.0, 0.0
     while t < end - 1e-9:
         t += 0.05
         try:
             sim.advance(t)
         except Exception as e:  # the run stops: report how
-            return top, rms, f"stopped at {sim.time:.3f} s ({str(e).split(':')[-1].strip()[:60]})"
+            return top, last, rms, f"stopped at {sim.time:.3f} s ({str(e).split(':')[-1].strip()[:60]})"
         sp = np.linalg.norm(sim.velocities()[fluid], axis=1)
-        top, rms = max(top, float(sp.max())), float(np.sqrt((sp ** 2).mean()))
-    return top, rms, "ran"
+        last, rms = float(sp.max()), float(np.sqrt((sp ** 2).mean()))
+        top = max(top, last)
+    return top, last, rms, "ran"
 
 
 def gauge_heights(run_dir: str | Path, start: float = 4.0, end: float = 7.0,
@@ -140,30 +143,57 @@ def gauge_heights(run_dir: str | Path, start: float = 4.0, end: float = 7.0,
             for name in data.dtype.names if name != "time"}
 
 
+def run_up(run_dir: str | Path, start: float = 4.0, end: float = 7.0, toe: float = 2.5,
+           slope: float = 0.2, still: float = 0.2, l0: float = 0.01) -> tuple[float, float, float]:
+    """(highest, mean of the frames' highest) water particle within 2 l0 of
+    the beach (from x = `toe`, rising `slope`) above the still level
+    `still` [m] over the frames of [start, end], and the largest water
+    speed there [m/s]."""
+    n = np.array([-slope, 1.0]) / np.hypot(slope, 1.0)
+    tops, fastest = [], 0.0
+    for t, path in read_pvd(Path(run_dir) / "particles.pvd"):
+        if not start - 1e-9 <= t <= end + 1e-9:
+            continue
+        f = read_vtu(path)
+        water = f.point_data["kind"] == KIND_FLUID
+        x = f.points[water][:, :2]
+        fastest = max(fastest, float(np.linalg.norm(f.point_data["velocity"][water], axis=1).max()))
+        near = (x[:, 0] > toe) & ((x - [toe, 0.0]) @ n < 2 * l0)
+        tops.append(float(x[near, 1].max()) - still if near.any() else -still)
+    return max(tops), float(np.mean(tops)), fastest
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--shoreline", action="store_true", help="the shoreline table only")
+    ap.add_argument("--end", type=float, default=1.0, help="the shoreline runs' end [s] (default 1)")
+    ap.add_argument("--surface-only", action="store_true",
+                    help="the still-water table's surface-wall rows only (not the wall particles')")
     ap.add_argument("--runs", nargs=2, metavar=("PARTICLES_RUN", "SURFACE_RUN"),
                     help="finished runs of wave_slope and wave_slope_surface: their gauges")
     a = ap.parse_args(argv)
     if a.runs:
         for run in a.runs:
             h = gauge_heights(run)
-            print(run, {k: round(100 * v, 2) for k, v in h.items()}, "cm")
+            top, mean, fastest = run_up(run)
+            print(run, {k: round(100 * v, 2) for k, v in h.items()}, "cm; run-up "
+                  f"{100 * top:.1f} cm highest, {100 * mean:.1f} cm mean of the frames'; "
+                  f"largest speed {fastest:.2f} m/s (4-7 s)")
         return
     if a.shoreline:
-        print("| beach | scheme keys | largest speed [m/s] | rms speed at the end [m/s] | run |")
-        print("|---|---|---|---|---|")
+        print(f"| beach | scheme keys | largest speed [m/s] | largest at {a.end:g} s [m/s] | "
+              f"rms speed at {a.end:g} s [m/s] | run |")
+        print("|---|---|---|---|---|---|")
         for kind, keys in (("polygon", {}), ("polygon", {"surface_condition": "particle"}),
                            ("polygon", {"name": "paper"}), ("particles", {})):
-            top, rms, how = shoreline(kind, keys, threads=a.threads)
-            print(f"| {kind} | {keys or 'modern'} | {top:.2f} | {rms:.3f} | {how} |", flush=True)
+            top, last, rms, how = shoreline(kind, keys, end=a.end, threads=a.threads)
+            print(f"| {kind} | {keys or 'modern'} | {top:.2f} | {last:.2f} | {rms:.3f} | {how} |", flush=True)
         return
     print("| case | particles | bottom p / rho g H | L2 error | spread / rho g H | "
           "rms speed [m/s] | wall passes | run time [s] |")
     print("|---|---|---|---|---|---|---|---|")
-    for row in still_rows(a.threads):
+    for row in still_rows(a.threads, a.surface_only):
         print(row, flush=True)
 
 
