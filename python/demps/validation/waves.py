@@ -18,15 +18,18 @@ from __future__ import annotations
 import math
 import time as clock
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..case import Case
+from ..geometry import KIND_FLUID, KIND_SOLID
+from ..output import read_pvd, read_vtu
 from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
 from ..wavemaker import wavenumber
 
-__all__ = ["WaveResult", "window", "fit", "measure", "table"]
+__all__ = ["WaveResult", "window", "fit", "measure", "table", "along_tank", "paddle_face", "main"]
 
 
 @dataclass
@@ -139,3 +142,87 @@ def table(results: list[WaveResult]) -> str:
                 f"{100 * (period / r.period - 1):+.2f} % | {100 * a2:.2f} | {100 * noise:.2f} | "
                 f"{r.wall_seconds:.0f} |")
     return "\n".join(lines)
+
+
+def _first_harmonic(t: np.ndarray, y: np.ndarray, period: float) -> float:
+    """Amplitude of the first harmonic of `period` in y(t) (fitted with a
+    mean and the second harmonic)."""
+    c, _ = _harmonics(t, y, period)
+    return math.hypot(c[0], c[1])
+
+
+def along_tank(run_dir, xs, start: float, end: float, period: float, depth: float,
+               l0: float) -> list[tuple[float, float, float, float]]:
+    """Per x of `xs`: (x, first-harmonic height 2 a1, crest-to-trough height
+    of the two-harmonic fit, the first harmonic of the flux as a height
+    2 |q1|/c) [m] from a finished run's frames over [start, end]. The free
+    surface is the highest water particle within l0 of x, plus l0/2; the
+    flux q the water's horizontal velocity summed over those particles
+    times l0/2 (the band is 2 l0 wide); c = omega/k of linear theory
+    (a progressive linear wave has q = c eta)."""
+    ts, eta, flux = [], [], []
+    for t, path in read_pvd(Path(run_dir) / "particles.pvd"):
+        if start - 1e-9 <= t <= end + 1e-9:
+            f = read_vtu(path)
+            water = f.point_data["kind"] == KIND_FLUID
+            x, u = f.points[water], f.point_data["velocity"][water]
+            bands = [np.abs(x[:, 0] - xc) < l0 for xc in xs]
+            ts.append(t)
+            eta.append([x[b, 1].max() + 0.5 * l0 - depth for b in bands])
+            flux.append([u[b, 0].sum() * 0.5 * l0 for b in bands])
+    t, eta, flux = np.array(ts), np.array(eta), np.array(flux)
+    c = 2 * math.pi / period / wavenumber(period, depth)
+    return [(xc, 2 * _first_harmonic(t, eta[:, j], period), fit(t, eta[:, j], period)[0],
+             2 * _first_harmonic(t, flux[:, j], period) / c) for j, xc in enumerate(xs)]
+
+
+def paddle_face(run_dir, start: float, end: float, period: float, depth: float,
+                l0: float) -> tuple[int, float]:
+    """What passes the piston's face in a finished run's frames over
+    [start, end]: (largest number of water particles behind the face,
+    first-harmonic amplitude of the water's flux through the two columns
+    in front of it over that of the paddle's velocity times the depth)."""
+    ts, behind, q, up = [], 0, [], []
+    for t, path in read_pvd(Path(run_dir) / "particles.pvd"):
+        f = read_vtu(path)
+        k, x, u = f.point_data["kind"], f.points, f.point_data["velocity"]
+        pad, water = k == KIND_SOLID, k == KIND_FLUID
+        face = x[pad, 0].max() + 0.5 * l0
+        behind = max(behind, int(np.count_nonzero(water & (x[:, 0] < face - 0.5 * l0))))
+        if start - 1e-9 <= t <= end + 1e-9:
+            col = water & (x[:, 0] >= face) & (x[:, 0] < face + 2 * l0)
+            ts.append(t)
+            q.append(float(u[col, 0].sum()) * l0 / 2)
+            up.append(float(u[pad, 0].mean()))
+    t = np.array(ts)
+    return behind, _first_harmonic(t, np.array(q), period) / (depth * _first_harmonic(t, np.array(up), period))
+
+
+def main(argv: list[str] | None = None) -> None:
+    """`python -m demps.validation.waves RUN_DIR`: a finished run of
+    cases/piston_waves.toml (frames every 0.05 s) read along the tank and
+    at the piston's face."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
+    ap.add_argument("run", help="the run's folder (demps run piston_waves --out RUN)")
+    ap.add_argument("--start", type=float, default=3.53)
+    ap.add_argument("--end", type=float, default=7.0)
+    a = ap.parse_args(argv)
+    from ..case import load_case
+
+    case = load_case(Path(a.run) / "case.toml")
+    m = case.blocks[0].motion
+    h, T, H, l0 = m["depth"], m["period"], m["wave_height"], case.l0
+    behind, ratio = paddle_face(a.run, 2 * T, a.end, T, h, l0)
+    print(f"water particles behind the piston's face (most in a frame): {behind}; "
+          f"flux through its two front columns / (paddle velocity x depth): {ratio:.3f}")
+    print("| x [m] | first-harmonic height [cm] | gap | two-harmonic fit [cm] | flux as a height 2|q1|/c [cm] |")
+    print("|---|---|---|---|---|")
+    xs = [0.13, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5, 1.8]
+    for x, h1, ptp, hq in along_tank(a.run, xs, a.start, a.end, T, h, l0):
+        print(f"| {x:g} | {100 * h1:.2f} | {100 * (h1 / H - 1):+.1f} % | {100 * ptp:.2f} | {100 * hq:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
