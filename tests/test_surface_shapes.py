@@ -164,7 +164,7 @@ def test_a_mesh_ramp_in_3d_is_its_plane_on_its_face_and_holds_the_water(tmp_path
     the plane through it (the same n, to the file's single precision, away from its toe and
     the tank's walls), and water over it for 0.2 s passes no wall. Still
     water over a 1:2 ramp for 1 s, measured in docs/validation.md:
-    bottom pressure 1.000 rho g H (mesh), 0.996 (plane), 0.986 (wall
+    bottom pressure 0.987 rho g H (mesh), 0.987 (plane), 0.986 (wall
     particles)."""
     from demps.simulation import Simulation
 
