@@ -15,6 +15,7 @@ period within 1 % of T.
 
 from __future__ import annotations
 
+import argparse
 import math
 import time as clock
 from dataclasses import dataclass
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case
+from ..case import Case, load_case
 from ..geometry import KIND_FLUID, KIND_SOLID
 from ..output import read_pvd, read_vtu
 from ..progress import make_reporter, setup_stage
@@ -202,15 +203,11 @@ def main(argv: list[str] | None = None) -> None:
     """`python -m demps.validation.waves RUN_DIR`: a finished run of
     cases/piston_waves.toml (frames every 0.05 s) read along the tank and
     at the piston's face."""
-    import argparse
-
     ap = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
     ap.add_argument("run", help="the run's folder (demps run piston_waves --out RUN)")
     ap.add_argument("--start", type=float, default=3.53)
     ap.add_argument("--end", type=float, default=7.0)
     a = ap.parse_args(argv)
-    from ..case import load_case
-
     case = load_case(Path(a.run) / "case.toml")
     m = case.blocks[0].motion
     h, T, H, l0 = m["depth"], m["period"], m["wave_height"], case.l0
