@@ -28,8 +28,8 @@ def test_a_heaved_block_has_the_added_mass_of_potential_flow():
     # Small amplitude (KC = 0.26): the force in phase with the acceleration
     # is potential flow's added mass (2.79 kg/m in this tank). Measured
     # -1.1 % here (l0 = 4 mm, two periods of 0.3 s); the validation's longer
-    # record gives -0.3 % at 4 mm and +5.0 % at 2 mm: 5 % is what the
-    # scheme holds at both resolutions.
+    # record gives +3.2 % at 4 mm and +4.9 % at 2 mm, and scatters by a few
+    # per cent with the step sequence: 5 % is what the scheme holds at both.
     r = coupling.heave(0.004, period=0.3, periods=2)
     assert abs(r.pf_free / r.pf_lid - 1) < 0.005
     assert abs(r.added_mass_error) < 0.05, r
