@@ -27,7 +27,8 @@ experiment cannot give; these two runs have an answer that potential flow
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -35,7 +36,7 @@ from ..case import Case
 from ..geometry import KIND_FLUID
 from ..progress import make_reporter, setup_stage
 from ..simulation import Simulation
-from . import potential_flow
+from . import potential_flow, save_figure
 from .solids import FLOATING_DENSITY, TANK_WIDTH, _water_around
 
 G = 9.81
@@ -219,6 +220,9 @@ class Rise:
     #: The first row's side slip over PF's at RISE_END (`side_slip`).
     slip: float
     steps: int
+    #: The rise y(t) - y(0) [s, m], every step.
+    t: list = field(default_factory=list)
+    y: list = field(default_factory=list)
 
 
 def rise(l0: float, *, keys: dict | None = None, label: str = "modern",
@@ -238,7 +242,7 @@ def rise(l0: float, *, keys: dict | None = None, label: str = "modern",
                      body["velocity"][1], DISK_D / 2, l0)
     return Rise(l0, label, sim.num_particles, float(np.interp(half, t, y) / (0.5 * a * half ** 2)),
                 float(y[-1] / (0.5 * a * t[-1] ** 2)), float(body["velocity"][1] / (a * t[-1])),
-                slip, sim.step_count)
+                slip, sim.step_count, t.tolist(), y.tolist())
 
 
 def heave_table(results: list[Heave]) -> str:
@@ -270,3 +274,23 @@ def rise_table(results: list[Rise]) -> str:
         lines.append(f"| {r.label} | {r.l0 * 1e3:g} | {DISK_D / r.l0:g} | {r.particles} | "
                      f"{r.y_half:.3f} | {r.y_end:.3f} | {r.v_end:.3f} | {r.slip:.2f} | {r.steps} |")
     return "\n".join(lines)
+
+
+def plot(results: list[Rise], out_dir: str | Path) -> Path | None:
+    """The disks' rise against potential flow's (coupling_rise.png)."""
+    if not results:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    t = np.linspace(0.0, RISE_END, 200)
+    ax.plot(t, 0.5 * potential_acceleration() * t ** 2 * 1e3, "k--", lw=1.2,
+            label="potential flow, a = (rho_w - rho_b)/(rho_w + rho_b) g")
+    for r in results:
+        ax.plot(r.t, np.asarray(r.y) * 1e3, lw=1.2, label=f"{r.label}, D/l0 = {DISK_D / r.l0:g}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("rise of the disk's centre [mm]")
+    ax.set_title(f"A {DISK_DENSITY:g} kg/m^3 disk released in deep water, demps rigid framework")
+    ax.legend(fontsize=7)
+    return save_figure(fig, out_dir, "coupling_rise.png")

@@ -260,6 +260,7 @@ def plan(name: str, *, schemes: Sequence[str], resolutions: str | None, coarse: 
                                 measure_rise))
 
         def finish_coupling(results):
+            coupling.plot([r for r in results if isinstance(r, coupling.Rise)], out)
             dam_break.write_section(doc, "coupling", "\n\n".join((
                 coupling.heave_table([r for r in results if isinstance(r, coupling.Heave)]),
                 coupling.rise_table([r for r in results if isinstance(r, coupling.Rise)]))))
