@@ -268,23 +268,12 @@ mod tests {
     use crate::mps::surface::flag_by_number_density;
     use crate::scheme::Laplacian;
 
-    /// Water under the ghost surface condition, no compressibility, and a
-    /// surface wall's Neumann terms if given.
+    /// `water_input` under the ghost surface condition, with a surface
+    /// wall's Neumann terms if given.
     #[allow(clippy::too_many_arguments)]
-    fn ghost_input<'a>(pos: &'a [Vector<2>], kind: &'a [Kind], density: &'a [f64], surface: &'a [bool], nl: &'a NeighbourList<2>, laplacian: LaplacianWeights, l0: f64, wall: Option<WallNeumann<'a, 2>>) -> PpeInput<'a, 2> {
-        PpeInput {
-            pos,
-            kind,
-            density,
-            free_surface: surface,
-            nl,
-            laplacian,
-            pair_density: PairDensity::Arithmetic,
-            compressibility_diag: 0.0,
-            ghost: Some(SurfaceGhost::compute::<2>(&laplacian, l0)),
-            wall,
-            fixed: None,
-        }
+    fn ghost_input<'a>(pos: &'a [Vector<2>], kind: &'a [Kind], density: &'a [f64], surface: &'a [bool], nl: &'a NeighbourList<2>, l0: f64, re: f64, wall: Option<WallNeumann<'a, 2>>) -> PpeInput<'a, 2> {
+        let base = water_input(pos, kind, density, surface, nl, l0, re, None);
+        PpeInput { ghost: Some(SurfaceGhost::compute::<2>(&base.laplacian, l0)), wall, ..base }
     }
 
     /// Water on a 2D lattice, no surface, walls or compressibility.
@@ -390,9 +379,8 @@ mod tests {
         number_density(&pos, &nl, re, &mut nd);
         let mut surface = vec![false; n];
         flag_by_number_density(&kind, &nd, 0.97, r.n0, &mut surface);
-        let laplacian = LaplacianWeights { form: Laplacian::Standard, re, coeff: 4.0 / (r.lambda * r.n0) };
         let density = vec![1000.0; n];
-        let inp = ghost_input(&pos, &kind, &density, &surface, &nl, laplacian, l0, None);
+        let inp = ghost_input(&pos, &kind, &density, &surface, &nl, l0, re, None);
         let mut sys = PressureSystem::default();
         sys.assemble(&inp, &vec![0.0; n], |_| 1.0);
         assert_eq!(sys.matrix.n, n, "every particle, surface ones too, is an unknown");
@@ -446,7 +434,7 @@ mod tests {
         let g = Vector([0.0, -9.81]);
         let vel: Vec<Vector<2>> = (0..n).map(|_| Vector([0.3, -0.5]) + g * dt).collect();
         let density = vec![1000.0; n];
-        let inp = ghost_input(&pos, &kind, &density, &surface, &nl, laplacian, l0, Some(WallNeumann { terms: &terms, vel: &vel, dt, gravity: g }));
+        let inp = ghost_input(&pos, &kind, &density, &surface, &nl, l0, re, Some(WallNeumann { terms: &terms, vel: &vel, dt, gravity: g }));
         let mut sys = PressureSystem::default();
         sys.assemble(&inp, &vec![0.0; n], |_| 0.0);
         let m = &sys.matrix;
