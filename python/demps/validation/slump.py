@@ -28,10 +28,10 @@ import numpy as np
 
 from ..case import Case, load_case
 from ..geometry import KIND_SOLID
-from ..progress import make_reporter, setup_stage
+from ..progress import setup_stage
 from ..shipped import case_path
 from ..simulation import Simulation
-from . import save_figure
+from . import sampled, save_figure
 
 __all__ = ["CASE", "VARIANTS", "TOLERANCE", "SlumpResult", "static_profile", "static_runout",
            "slump_case", "deposit", "measure", "table", "plot"]
@@ -143,23 +143,13 @@ class SlumpResult:
 
 def measure(case: Case, *, threads: int | None = None, quiet: bool = False) -> SlumpResult:
     """Run the slump `case` to its end, sampling the front every SAMPLE s."""
-    import time as _time
     tau, rho_g, area = _constants(case)
     with setup_stage(case.name, case.estimated_particles, quiet=quiet):
         sim = Simulation.from_case(case, threads=threads)
     mud = sim.kind() == KIND_SOLID
-    reporter = make_reporter(sim.time, case.time.end, quiet=quiet)
-    start = _time.perf_counter()
-    ts, fronts = [0.0], [deposit(sim.positions()[mud], case.l0)[0]]
-    k = 0
-    while sim.time < case.time.end - 1e-9:
-        k += 1
-        s = sim.advance(min(case.time.end, k * SAMPLE))
-        reporter.update(sim.time, s, sim.step_count)
-        ts.append(sim.time)
-        fronts.append(deposit(sim.positions()[sim.kind() == KIND_SOLID], case.l0)[0])
-    reporter.close()
-    wall = _time.perf_counter() - start
+    ts, fronts, wall = sampled(sim, case.time.end, SAMPLE,
+                               lambda s: deposit(s.positions()[s.kind() == KIND_SOLID], case.l0)[0],
+                               quiet=quiet)
     kind = sim.kind()
     if np.count_nonzero(kind == KIND_SOLID) != np.count_nonzero(mud):
         raise RuntimeError(f"{case.name}: mud particles were lost from the tank")

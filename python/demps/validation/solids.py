@@ -44,9 +44,9 @@ import numpy as np
 
 from ..case import Case
 from ..geometry import KIND_FLUID, KIND_SOLID
-from ..progress import make_reporter, setup_stage
+from ..progress import setup_stage
 from ..simulation import Simulation
-from . import potential_flow, save_figure
+from . import potential_flow, sampled, save_figure
 from .dam_break import _read_reference, reference_dir
 
 FALLING_DATA = "wu2014_falling_solid_exp.csv"
@@ -171,21 +171,11 @@ def trajectory(case: Case, *, threads: int | None = None, quiet: bool = False
                ) -> tuple[np.ndarray, np.ndarray, int, float]:
     """The first body's centroid height every SAMPLE s to the case's end
     (progress unless quiet)."""
-    import time as _time
     with setup_stage(case.name, case.estimated_particles, quiet=quiet):
         sim = Simulation.from_case(case, threads=threads)
-    reporter = make_reporter(sim.time, case.time.end, quiet=quiet)
-    t, y = [0.0], [sim.core.rigid_bodies()[0]["centroid"][1]]
-    start = _time.perf_counter()
-    k = 0
-    while sim.time < case.time.end - 1e-9:
-        k += 1
-        s = sim.advance(min(case.time.end, k * SAMPLE))
-        reporter.update(sim.time, s, sim.step_count)
-        t.append(sim.time)
-        y.append(sim.core.rigid_bodies()[0]["centroid"][1])
-    reporter.close()
-    return np.array(t), np.array(y), sim.num_particles, _time.perf_counter() - start
+    t, y, wall = sampled(sim, case.time.end, SAMPLE,
+                         lambda s: s.core.rigid_bodies()[0]["centroid"][1], quiet=quiet)
+    return np.array(t), np.array(y), sim.num_particles, wall
 
 
 def extrema(t: np.ndarray, y: np.ndarray, prominence: float = PROMINENCE) -> tuple[list[int], list[int]]:
