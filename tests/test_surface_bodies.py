@@ -67,7 +67,7 @@ def _case(tmp_path: Path, body: str = BODY) -> Path:
 def test_a_surface_body_is_held_until_its_release_then_the_water_moves_it(tmp_path):
     case = load_case(_case(tmp_path))
     assert case.shapes[1].body == {"density": 800.0, "added_mass": 10.0, "clearance": 0.5,
-                                   "release": 0.03}
+                                   "release": 0.03, "rotation": True, "added_inertia": 1.0}
     sim = open_simulation(case)
     assert not sim.warnings()
     at_once = open_simulation(load_case(_case(tmp_path, "body_density = 800.0")))
@@ -80,7 +80,9 @@ def test_a_surface_body_is_held_until_its_release_then_the_water_moves_it(tmp_pa
     # held, the record's force is what holds it: its weight, up
     weight = 800.0 * np.pi * 0.032 ** 2 * 9.81
     assert np.allclose(b["fy"][held], weight, rtol=1e-9)
-    assert np.all(np.isnan(b["torque"])) and np.all(b["x"][held] == 0.124)
+    # and its torque: the water's, taken by the hold (the sum is 0)
+    assert np.all(b["torque"][held] == 0.0) and np.all(b["x"][held] == 0.124)
+    assert np.all(np.isfinite(b["torque"])) and np.all(np.isfinite(b["angle"]))
     assert np.any(b["y"][~held] != 0.124) and np.all(np.isfinite(b["vy"]))
     w = np.genfromtxt(tmp_path / "run" / "walls.csv", delimiter=",", names=True)
     assert "shape1_fy" in w.dtype.names and len(w) == len(b)
@@ -154,9 +156,10 @@ def test_wus_blocks_as_surface_bodies_for_validate_solids():
     particles, _ = solids.floating_case(0.004, gap=1)
     assert setup.body == "surface" and case.framework == "fluid" and case.tank.surface_walls
     assert case.time.end == pytest.approx(particles.time.end + solids.SURFACE_RELEASE)
-    ((shape, mass, _, _, reference, release),) = surface_bodies(case)
+    ((shape, mass, _, _, reference, release, turns, _),) = surface_bodies(case)
     w, h = setup.block
     assert mass == pytest.approx(solids.FLOATING_DENSITY * w * h) and release == solids.SURFACE_RELEASE
+    assert turns
     lo = particles.blocks[-1].min  # the block of particles it stands for
     assert reference == pytest.approx((lo[0] + w / 2, lo[1] + h / 2), abs=1e-12)
     assert "surface body" in solids.summary(solids.SolidResult(setup))

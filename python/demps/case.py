@@ -1153,9 +1153,11 @@ class _Loader:
                     raise self.error(f"{key}.motion", v["motion"], "a free body moves with the "
                                      "water, not by a prescribed motion")
                 body = {"density": v["body_density"], "added_mass": v["body_added_mass"],
-                        "clearance": v["body_clearance"], "release": v["body_release"]}
+                        "clearance": v["body_clearance"], "release": v["body_release"],
+                        "rotation": v["body_rotation"], "added_inertia": v["body_added_inertia"]}
             else:
-                for k in ("body_added_mass", "body_clearance", "body_release"):
+                for k in ("body_added_mass", "body_clearance", "body_release", "body_rotation",
+                          "body_added_inertia"):
                     if k in b:
                         raise self.error(f"{key}.{k}", b[k], "applies to a free body only "
                                          "(body_density set)")
@@ -1205,7 +1207,8 @@ class _Loader:
             if self.dim == 2 and "spin" in keys:
                 keys["spin"] = keys["spin"][0]  # a 2D spin is a number
             if body is None:  # a free body's keys, defaults included, only on a free body
-                for k in ("body_added_mass", "body_clearance", "body_release"):
+                for k in ("body_added_mass", "body_clearance", "body_release", "body_rotation",
+                          "body_added_inertia"):
                     keys.pop(k, None)
             surface = self.surface_wall(key, kind, v, region, tank, l0)
             if motion is not None and "motion_file" in motion:

@@ -673,10 +673,11 @@ PARAMS: list[Param] = [
     Param("geometry.shape", "body_density", "float", "kg/m^3", Derived("none: a fixed wall"),
           range=POSITIVE,
           doc="A surface wall shape (wall = true, walls = \"surface\"; not a plane) with a "
-              "density is a free body: it translates under the water's pressure integrated "
-              "over its surface, its weight and its contact with the tank's static planes, "
-              "without particles and with a smooth surface. No rotation: its torque is not "
-              "computed. Its motion and force are in bodies.csv.",
+              "density is a free body: it moves and turns under the water's pressure "
+              "integrated over its surface (force and torque), its weight and its contact "
+              "with the tank's static planes, without particles and with a smooth surface; "
+              "of uniform density, its inertia that of the solid its facets close. Its "
+              "motion, force and torque are in bodies.csv.",
           equation="docs/physics.md §18.12"),
     Param("geometry.shape", "body_added_mass", "float", "displaced water masses", 10.0,
           range=NON_NEGATIVE,
@@ -695,7 +696,22 @@ PARAMS: list[Param] = [
               "still water; count the body's time from its release)."),
     Param("geometry.shape", "body_clearance", "float", "l0", 0.5, range=NON_NEGATIVE,
           doc="The gap a free surface body's vertices keep from the tank's static planes: "
-              "there its velocity into the plane is taken out (an inelastic contact)."),
+              "there the velocity into the plane of every vertex that touches is taken out "
+              "by impulses (inelastic contacts without friction)."),
+    Param("geometry.shape", "body_rotation", "bool", None, True,
+          doc="A free surface body turns under the water's torque (about its centroid, "
+              "with the artificial added inertia of body_added_inertia). false: it only translates, as "
+              "if guided, and bodies.csv's torque is then zero (the guide's torque "
+              "cancels the water's).",
+          equation="docs/physics.md §18.12: (I + I*)(w' - w)/dt = T - w x I w + I* alpha"),
+    Param("geometry.shape", "body_added_inertia", "float", "the body's own inertia", 1.0,
+          range=NON_NEGATIVE,
+          doc="A free surface body's artificial added inertia I* = k I, in its own inertia "
+              "I: as body_added_mass for the turn, stable while the true added inertia "
+              "stays below 2 I* + I. Keep it near the true added inertia: past it the "
+              "update's lag damps an oscillation negatively (a floating box's roll with "
+              "I* = 20 I kept its amplitude; with 2 I it decayed).",
+          equation="docs/physics.md §18.12"),
     Param("geometry.shape", "point", "vector", "m", Derived("required for plane"),
           doc="Plane: a point on it (also the pivot of its rotation)."),
     Param("geometry.shape", "normal", "vector", None, Derived("required for plane"),

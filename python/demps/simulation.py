@@ -81,11 +81,13 @@ def body_rows(raw: np.ndarray, dim: int) -> np.ndarray:
     return np.hstack([time, body, c, v, angle[:, None], w[:, 2:3], f, tq[:, 2:3]])
 
 
-def surface_bodies(case) -> list[tuple[int, float, float, float, tuple[float, ...], float]]:
+def surface_bodies(case) -> list[tuple[int, float, float, float, tuple[float, ...], float, bool,
+                                      float]]:
     """The free bodies of surface walls of a case (docs/physics.md §18.12),
     as `add_surface_body` takes them: (index among the core's shapes, mass
     [kg; kg/m in 2D], artificial added mass [kg], clearance [m], reference
-    point, release time [s]), in case order. The added mass is counted in masses of the water
+    point, release time [s], whether it turns, the factor of its artificial added
+    inertia), in case order. The added mass is counted in masses of the water
     the body's volume holds (the first liquid's density)."""
     water = next(m.density for m in case.materials.values() if m.phase == "liquid")
     out, index = [], 0
@@ -97,7 +99,8 @@ def surface_bodies(case) -> list[tuple[int, float, float, float, tuple[float, ..
             out.append((index, shape.body["density"] * volume,
                         shape.body["added_mass"] * water * volume,
                         shape.body["clearance"] * case.l0, shape.reference,
-                        shape.body["release"]))
+                        shape.body["release"], shape.body["rotation"],
+                        shape.body["added_inertia"]))
         index += 1
     return out
 
@@ -272,8 +275,10 @@ class Simulation(CoreRun):
             sim.set_walls(*surface_walls(case))
             for plane, motion in moving_walls(case):
                 sim.set_wall_motion(plane, motion)
-            for shape, mass, added, clearance, reference, release in surface_bodies(case):
-                sim.add_surface_body(shape, mass, added, clearance, reference, release)
+            for shape, mass, added, clearance, reference, release, turns, inertia in \
+                    surface_bodies(case):
+                sim.add_surface_body(shape, mass, added, clearance, reference, release, turns,
+                                     inertia)
         out = cls(case, p, sim)
         attach = ATTACH.get(case.framework_spec.attachment)
         if attach is not None:

@@ -23,6 +23,7 @@
 //! uninterrupted one bit for bit. Restoring checks every array
 //! against the rebuilt run and names the one that does not fit.
 
+use crate::framework::rigid::Orientation;
 use crate::error::{input_err, Result};
 use crate::linalg::CsrMatrix;
 use crate::particles::{Kind, Particles};
@@ -212,6 +213,10 @@ impl<const D: usize> Simulation<D> {
             s.vectors("surface_bodies.velocity", &b.iter().map(|b| b.velocity).collect::<Vec<_>>());
             s.vectors("surface_bodies.acceleration", &b.iter().map(|b| b.acceleration).collect::<Vec<_>>());
             s.vectors("surface_bodies.free_acceleration", &b.iter().map(|b| b.free_acceleration).collect::<Vec<_>>());
+            s.rows("surface_bodies.orientation", b.iter().map(|b| b.orientation.0));
+            s.rows("surface_bodies.spin", b.iter().map(|b| b.spin));
+            s.rows("surface_bodies.spin_rate", b.iter().map(|b| b.spin_rate));
+            s.rows("surface_bodies.free_spin_rate", b.iter().map(|b| b.free_spin_rate));
         }
         self.save_amg(&mut s);
         self.solids.save_state(&mut s);
@@ -232,18 +237,20 @@ impl<const D: usize> Simulation<D> {
         let amg = restore_amg(s, n)?;
         let nb = self.bodies.len();
         let bodies = if nb > 0 {
-            Some((s.vectors_of::<D>("surface_bodies.displacement", nb)?, s.vectors_of::<D>("surface_bodies.velocity", nb)?, s.vectors_of::<D>("surface_bodies.acceleration", nb)?, s.vectors_of::<D>("surface_bodies.free_acceleration", nb)?))
+            let linear = (s.vectors_of::<D>("surface_bodies.displacement", nb)?, s.vectors_of::<D>("surface_bodies.velocity", nb)?, s.vectors_of::<D>("surface_bodies.acceleration", nb)?, s.vectors_of::<D>("surface_bodies.free_acceleration", nb)?);
+            let angular = (s.rows_array::<4>("surface_bodies.orientation", nb)?, s.rows_array::<3>("surface_bodies.spin", nb)?, s.rows_array::<3>("surface_bodies.spin_rate", nb)?, s.rows_array::<3>("surface_bodies.free_spin_rate", nb)?);
+            Some((linear, angular))
         } else {
             None
         };
         // The model checks all its arrays before it takes any.
         self.solids.restore_state(s, n)?;
-        if let Some((x, v, a, af)) = bodies {
+        if let Some(((x, v, a, af), (q, w, wr, wf))) = bodies {
             for (k, b) in self.bodies.iter_mut().enumerate() {
                 (b.displacement, b.velocity, b.acceleration, b.free_acceleration) = (x[k], v[k], a[k], af[k]);
-                if let Some(w) = self.walls.as_mut() {
-                    let s = &mut w.shapes[b.shape];
-                    (s.offset, s.velocity, s.acceleration) = (x[k], v[k], a[k]);
+                (b.orientation, b.spin, b.spin_rate, b.free_spin_rate) = (Orientation(q[k]), w[k], wr[k], wf[k]);
+                if let Some(walls) = self.walls.as_mut() {
+                    b.stand(walls);
                 }
             }
         }

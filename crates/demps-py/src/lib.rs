@@ -471,17 +471,21 @@ impl Simulation {
     /// Wall shape `shape` (its index among the shapes given to `set_walls`)
     /// is a free body (docs/physics.md §18.12): mass [kg, kg/m in 2D], the
     /// artificial added mass, the clearance it keeps from the static
-    /// planes [m], the point it is reported by (its centroid) and the time
-    /// it is held at rest until [s]. After
+    /// planes [m], the point it is reported by (its centroid), the time
+    /// it is held at rest until [s], whether it turns and the factor of its
+    /// artificial added inertia (in its own inertia). After
     /// `set_walls`, before the first step; returns its index among the
     /// surface bodies.
-    fn add_surface_body(&mut self, shape: usize, mass: f64, added_mass: f64, clearance: f64, reference: Vec<f64>, release: f64) -> PyResult<usize> {
+    #[pyo3(signature = (shape, mass, added_mass, clearance, reference, release, rotates=true, added_inertia=1.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_surface_body(&mut self, shape: usize, mass: f64, added_mass: f64, clearance: f64, reference: Vec<f64>, release: f64, rotates: bool, added_inertia: f64) -> PyResult<usize> {
         on_dim!(&mut self.inner, s => {
             if reference.len() != s.particles.pos.first().map_or(reference.len(), |x| x.0.len()) {
                 return Err(PyValueError::new_err(format!("surface_body.reference: {} components", reference.len())));
             }
             let r = Vector::from_slice(&reference);
-            s.add_surface_body(shape, mass, added_mass, clearance, r, release).map_err(|e| PyValueError::new_err(e.to_string()))
+            let options = demps_core::boundary::BodyOptions { added_mass, added_inertia, clearance, reference: r, release, rotates };
+            s.add_surface_body(shape, mass, options).map_err(|e| PyValueError::new_err(e.to_string()))
         })
     }
 
@@ -499,6 +503,19 @@ impl Simulation {
             let dim = s.particles.pos.first().map_or(0, |x| x.0.len());
             let flat: Vec<f64> = b.iter().flat_map(|b| b.position().0).collect();
             PyArray1::from_vec(py, flat).reshape([b.len(), dim]).expect("shape")
+        })
+    }
+
+    /// The water's force and torque on each free body of surface walls over
+    /// the last step (pressure over its surface and the viscous mirror;
+    /// no contacts): (bodies, dim + 3), the force then the torque about
+    /// its centroid (2D: its z component in the last column, the others 0).
+    fn surface_body_loads<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        on_dim!(&self.inner, s => {
+            let b = s.surface_bodies();
+            let dim = s.particles.pos.first().map_or(0, |x| x.0.len());
+            let flat: Vec<f64> = b.iter().flat_map(|b| b.force.0.into_iter().chain(b.torque)).collect();
+            PyArray1::from_vec(py, flat).reshape([b.len(), dim + 3]).expect("shape")
         })
     }
 

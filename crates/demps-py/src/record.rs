@@ -58,17 +58,17 @@ impl<const D: usize> Recorder<D> {
                 k += 1;
             }
         }
-        // free bodies of surface walls, after the bodies of particles: they
-        // translate (orientation 1, spin 0), their force is the water's and
-        // the contacts' (docs/physics.md §18.12), the torque not computed
+        // free bodies of surface walls, after the bodies of particles: their
+        // force and torque are the water's and the contacts' (docs/physics.md
+        // §18.12), as a body of particles' are the water's and the walls'
         for b in s.surface_bodies() {
             self.body_rows.extend([s.time, k as f64]);
             self.body_rows.extend(b.position().0);
             self.body_rows.extend(b.velocity.0);
-            self.body_rows.extend([1.0, 0.0, 0.0, 0.0]);
-            self.body_rows.extend([0.0; 3]);
+            self.body_rows.extend(b.orientation.0);
+            self.body_rows.extend(b.spin);
             self.body_rows.extend((b.force + b.contact).0);
-            self.body_rows.extend([f64::NAN; 3]);
+            self.body_rows.extend(std::array::from_fn::<f64, 3, _>(|a| b.torque[a] + b.contact_torque[a]));
             k += 1;
         }
     }

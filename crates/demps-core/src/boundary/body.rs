@@ -1,8 +1,8 @@
 //! Free bodies of surface walls (docs/physics.md §18.12): a wall shape that
-//! translates under the water's pressure integrated over its surface
-//! ([`SurfaceBody::pressure_integral`]), its weight and its contact with
-//! the tank's planes — a floating or falling block without particles, its
-//! surface smooth.
+//! moves and turns under the water's pressure integrated over its surface
+//! ([`SurfaceBody::pressure_integral`]: force and torque), its weight and
+//! its contact with the tank's planes — a floating or falling block
+//! without particles, its surface smooth.
 //!
 //! The body and the water are stepped one after the other (partitioned):
 //! the step's pressure is solved with the body where its velocity puts it
@@ -21,9 +21,30 @@
 //! without oscillation for m* ≥ m_a. The price: a change of force reaches
 //! the body's acceleration over about m*/(m + m*)/(1 − z) steps; a body
 //! released from rest lags a free one by Δt g m*/m in velocity.
+//!
+//! The turn about the centroid is stepped the same way, with the inertia I
+//! of the solid the facets close (of the body's uniform density) and an
+//! artificial added inertia I* = k I:
+//!
+//!   (I + I*) (ω^{n+1} − ω^n)/Δt = τ^n − ω^n × (I ω^n) + I* α^{n−1},
+//!
+//! I in space (R I_body Rᵀ) at the step's start, then the orientation
+//! turned by ω^{n+1} Δt. In 2D ω is along z and the gyroscopic term is 0.
+//!
+//! The lag has a price in an oscillation: with the water's lagged response
+//! the update reads (m + m_a) A + (m* − m_a) Δt dA/dt = F_0, and under a
+//! restoring force at frequency ω the jerk term is a damping of
+//! −(m* − m_a) Δt ω² — negative for m* > m_a, a damping ratio
+//! −(m* − m_a) Δt ω / (2 (m + m_a)). A floating box's roll (a 2:1 box of
+//! half the water's density, 0.5 s period, Δt = 1e-3 s) kept its
+//! amplitude with I* = 20 I and decayed with I* = 2 I: I* is its own
+//! factor k, smaller by default than m*/m (docs/physics.md §18.12).
 
+use super::facets::FacetWall;
 use super::wall::SurfaceWalls;
+use crate::dem::kinematics::{moment, solve_spin, spin_add, spin_cross, spin_times, Spin};
 use crate::error::{input_err, Result};
+use crate::framework::rigid::Orientation;
 use crate::vector::Vector;
 
 /// One free body: shape `shape` of the surface walls (its index among the
@@ -31,18 +52,27 @@ use crate::vector::Vector;
 #[derive(Clone, Debug, PartialEq)]
 pub struct SurfaceBody<const D: usize> {
     pub shape: usize,
-    /// Mass [kg; kg/m in 2D] and the artificial added mass m* (module docs).
+    /// Mass [kg; kg/m in 2D], the artificial added mass m* and the factor
+    /// k of the artificial added inertia I* = k I (module docs).
     pub mass: f64,
     pub added_mass: f64,
+    pub added_inertia: f64,
     /// The gap kept between its vertices and a static plane of the tank [m].
     pub clearance: f64,
-    /// A point of the body as built (its centroid), what its position is
-    /// reported by.
+    /// A point of the body as built, what its position is reported by.
     pub reference: Vector<D>,
     /// Held at rest until this time [s]: a run starts with no pressure
     /// (the PPE builds it over its first steps), and a body of surface
     /// walls, unlike one of particles, is not in the PPE that builds it.
     pub release: f64,
+    /// It turns under the water's torque (false: it only translates, as if
+    /// guided, its torque taken by the guide).
+    pub rotates: bool,
+    /// The centroid of the solid its facets close, as built (the point it
+    /// turns about), and its inertia about it in the frame it was built in
+    /// (3×3; 2D: I_zz) [kg m²; kg m²/m in 2D].
+    pub centroid: Vector<D>,
+    pub inertia: [[f64; 3]; 3],
     /// Displacement from where it was built, velocity, last acceleration
     /// (what the walls' mirrors take), and the last acceleration of the
     /// update before the contacts acted (the m* term's A^{n−1}: a contact's
@@ -51,115 +81,257 @@ pub struct SurfaceBody<const D: usize> {
     pub velocity: Vector<D>,
     pub acceleration: Vector<D>,
     pub free_acceleration: Vector<D>,
-    /// The water's force of the last step, and the contacts' force over it
-    /// (zero where it touched nothing).
+    /// Orientation from the frame it was built in, spin ω, its last rate
+    /// and the rate before the contacts (the I* term's α^{n−1}).
+    pub orientation: Orientation,
+    pub spin: Spin,
+    pub spin_rate: Spin,
+    pub free_spin_rate: Spin,
+    /// The water's force and torque (about the centroid) of the last step,
+    /// and the contacts' (and, for a body that does not turn, the guide's
+    /// torque) over it (zero where it touched nothing).
     pub force: Vector<D>,
     pub contact: Vector<D>,
+    pub torque: Spin,
+    pub contact_torque: Spin,
     /// Points of its surface in the frame it was built in: (point, normal
     /// into the fluid, length or area), every l0/2 (`FacetWall::quadrature`).
     pub quadrature: Vec<(Vector<D>, Vector<D>, f64)>,
 }
 
+/// Per-body settings of [`SurfaceBody::new`] beyond its shape and mass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyOptions<const D: usize> {
+    pub added_mass: f64,
+    pub added_inertia: f64,
+    pub clearance: f64,
+    pub reference: Vector<D>,
+    pub release: f64,
+    pub rotates: bool,
+}
+
 impl<const D: usize> SurfaceBody<D> {
-    /// A body at rest where it was built.
-    pub fn new(walls: &SurfaceWalls<D>, shape: usize, mass: f64, added_mass: f64, clearance: f64, reference: Vector<D>, release: f64) -> Result<Self> {
+    /// A body at rest where it was built, of uniform density: `mass` over
+    /// the volume its facets close.
+    pub fn new(walls: &SurfaceWalls<D>, shape: usize, mass: f64, o: BodyOptions<D>) -> Result<Self> {
         if shape >= walls.shapes.len() {
             return input_err("surface_body.shape", format!("{shape}: there are {} wall shapes", walls.shapes.len()));
         }
         if !(mass > 0.0 && mass.is_finite()) {
             return input_err("surface_body.mass", format!("{mass}: must be positive"));
         }
-        if !(added_mass >= 0.0 && added_mass.is_finite()) {
-            return input_err("surface_body.added_mass", format!("{added_mass}: must be >= 0"));
+        if !(o.added_mass >= 0.0 && o.added_mass.is_finite()) {
+            return input_err("surface_body.added_mass", format!("{}: must be >= 0", o.added_mass));
         }
-        if !(clearance >= 0.0 && clearance.is_finite()) {
-            return input_err("surface_body.clearance", format!("{clearance}: must be >= 0"));
+        if !(o.added_inertia >= 0.0 && o.added_inertia.is_finite()) {
+            return input_err("surface_body.added_inertia", format!("{}: must be >= 0", o.added_inertia));
         }
-        if !(release >= 0.0 && release.is_finite()) {
-            return input_err("surface_body.release", format!("{release}: must be >= 0"));
+        if !(o.clearance >= 0.0 && o.clearance.is_finite()) {
+            return input_err("surface_body.clearance", format!("{}: must be >= 0", o.clearance));
         }
+        if !(o.release >= 0.0 && o.release.is_finite()) {
+            return input_err("surface_body.release", format!("{}: must be >= 0", o.release));
+        }
+        let s = &walls.shapes[shape];
+        let (volume, centroid, second) = s.mass_properties();
+        if !(volume > 0.0) {
+            return input_err("surface_body.shape", format!("{shape}: its facets close a volume of {volume:e} (wound inside out?)"));
+        }
+        // I = ρ (tr S 1 − S), S the second moment about the centroid
+        let rho = mass / volume;
+        let trace = second[0][0] + second[1][1] + second[2][2];
+        let inertia = std::array::from_fn(|a| std::array::from_fn(|b| rho * (if a == b { trace } else { 0.0 } - second[a][b])));
         let z = Vector::zero();
-        let quadrature = walls.shapes[shape].quadrature(0.5 * walls.tables.l0.max(1e-6));
-        Ok(SurfaceBody { shape, mass, added_mass, clearance, reference, release, displacement: z, velocity: z, acceleration: z, free_acceleration: z, force: z, contact: z, quadrature })
+        let quadrature = s.quadrature(0.5 * walls.tables.l0.max(1e-6));
+        Ok(SurfaceBody {
+            shape,
+            mass,
+            added_mass: o.added_mass,
+            added_inertia: o.added_inertia,
+            clearance: o.clearance,
+            reference: o.reference,
+            release: o.release,
+            rotates: o.rotates,
+            centroid,
+            inertia,
+            displacement: z,
+            velocity: z,
+            acceleration: z,
+            free_acceleration: z,
+            orientation: Orientation::IDENTITY,
+            spin: [0.0; 3],
+            spin_rate: [0.0; 3],
+            free_spin_rate: [0.0; 3],
+            force: z,
+            contact: z,
+            torque: [0.0; 3],
+            contact_torque: [0.0; 3],
+            quadrature,
+        })
+    }
+
+    /// The shape stood at displacement `x` and orientation `q`, moving as
+    /// the body now does.
+    fn put(&self, s: &mut FacetWall<D>, x: Vector<D>, q: Orientation) {
+        s.pivot = self.centroid;
+        s.offset = x;
+        s.orientation = q;
+        s.velocity = self.velocity;
+        s.acceleration = self.acceleration;
+        s.spin = self.spin;
+        s.spin_rate = self.spin_rate;
     }
 
     /// Put the body's shape where the step of length `dt` ends at its
-    /// present velocity, moving with that velocity and its last
-    /// acceleration (what the step's PPE and mirrors see).
+    /// present velocity and spin, moving with them and its last
+    /// accelerations (what the step's PPE and mirrors see).
     pub fn place(&self, walls: &mut SurfaceWalls<D>, dt: f64) {
-        let s = &mut walls.shapes[self.shape];
-        s.offset = self.displacement + self.velocity * dt;
-        s.velocity = self.velocity;
-        s.acceleration = self.acceleration;
+        self.put(&mut walls.shapes[self.shape], self.displacement + self.velocity * dt, self.orientation.turned(&self.spin, dt));
     }
 
-    /// After the step's pressure: the water's force `force` moves the body
-    /// over `dt` with gravity `g` (module docs), then the contacts with the
-    /// static planes of `walls` (the first `static_planes`) stop it at
-    /// `clearance`: the body is put back along the plane's normal and its
-    /// velocity into the plane taken out (an inelastic contact). The shape
-    /// is left where the body ends. `time` is the step's end: before the
-    /// release the body stays at rest, held by a contact force.
-    pub fn advance(&mut self, walls: &mut SurfaceWalls<D>, static_planes: &[usize], force: Vector<D>, g: Vector<D>, dt: f64, time: f64) {
+    /// The shape where the body is now (a restored state).
+    pub fn stand(&self, walls: &mut SurfaceWalls<D>) {
+        self.put(&mut walls.shapes[self.shape], self.displacement, self.orientation);
+    }
+
+    /// After the step's pressure: the water's force `force` and torque
+    /// `torque` move and turn the body over `dt` with gravity `g` (module
+    /// docs), then the contacts with the static planes of `walls` (the
+    /// first `static_planes`) stop it at `clearance`: the body is put back
+    /// along the plane's normal by its deepest vertex, and the velocity
+    /// into the plane of every vertex at the clearance taken out by
+    /// impulses there (inelastic contacts, without friction). The shape is left where the body ends. `time` is
+    /// the step's end: before the release the body stays at rest, held by
+    /// a contact force and torque.
+    pub fn advance(&mut self, walls: &mut SurfaceWalls<D>, static_planes: &[usize], force: Vector<D>, torque: Spin, g: Vector<D>, dt: f64, time: f64) {
         let (m, ms) = (self.mass, self.added_mass);
+        self.force = force;
+        self.torque = torque;
         if time <= self.release {
-            self.force = force;
             self.contact = -(force + g * m);
+            self.contact_torque = torque.map(|t| -t);
             return;
         }
-        let v_old = self.velocity;
+        let (v_old, w_old) = (self.velocity, self.spin);
         let mut v = v_old + (force + g * m + self.free_acceleration * ms) * (dt / (m + ms));
         self.free_acceleration = (v - v_old) * (1.0 / dt);
+        let mut w = w_old;
+        if self.rotates {
+            let i = self.orientation.rotate_tensor(&self.inertia);
+            let ratio = self.added_inertia;
+            let iw = spin_times(&i, &w_old);
+            let gyro = if D == 3 { cross(&w_old, &iw) } else { [0.0; 3] };
+            let ia = spin_times(&i, &self.free_spin_rate);
+            let rhs: Spin = std::array::from_fn(|a| torque[a] - gyro[a] + ratio * ia[a]);
+            let dw = solve_spin::<D>(&i, &rhs);
+            spin_add(&mut w, &dw, dt / (1.0 + ratio));
+            self.free_spin_rate = std::array::from_fn(|a| (w[a] - w_old[a]) / dt);
+        }
+        let q = if self.rotates { self.orientation.turned(&w, dt) } else { self.orientation };
+        let i_new = q.rotate_tensor(&self.inertia);
         let mut x = self.displacement + v * dt;
         let vertices = &walls.shapes[self.shape].vertices;
+        let arms: Vec<Vector<D>> = vertices.iter().map(|p| q.rotate(&(*p - self.centroid))).collect();
+        // put it back out of every static plane by its deepest vertex
         let mut touched = false;
         for &k in static_planes {
             let pl = walls.planes[k];
-            let lowest = vertices.iter().map(|p| pl.distance(&(*p + x))).fold(f64::INFINITY, f64::min);
+            let lowest = arms.iter().map(|r| pl.distance(&(self.centroid + x + *r))).fold(f64::INFINITY, f64::min);
             if lowest < self.clearance {
                 touched = true;
                 x += pl.normal * (self.clearance - lowest);
-                let into = v.dot(&pl.normal);
-                if into < 0.0 {
-                    v -= pl.normal * into;
+            }
+        }
+        if touched {
+            // the vertices at the clearance (`CONTACT_SLOP`): impulses j_k n_k ≥ 0 there that
+            // stop every one's velocity into its plane, found together by
+            // projected Gauss–Seidel (a face on the floor rests on two)
+            let (centre, reach, rotates) = (self.centroid + x, self.clearance * (1.0 + CONTACT_SLOP) + 1e-12, self.rotates);
+            let contacts: Vec<(Vector<D>, Vector<D>, Spin, f64)> = static_planes
+                .iter()
+                .flat_map(|&k| {
+                    let pl = walls.planes[k];
+                    arms.iter().filter(move |r| pl.distance(&(centre + **r)) < reach).map(move |r| (pl.normal, *r))
+                })
+                .map(|(n, r)| {
+                    let turn = if rotates { solve_spin::<D>(&i_new, &moment(&r, &n)) } else { [0.0; 3] };
+                    (n, r, turn, 1.0 / m + spin_cross(&turn, &r).dot(&n))
+                })
+                .collect();
+            let mut sum = vec![0.0; contacts.len()];
+            for _ in 0..CONTACT_PASSES {
+                for ((n, r, turn, k), j) in contacts.iter().zip(&mut sum) {
+                    let into = (v + spin_cross(&w, r)).dot(n);
+                    let next = (*j - into / k).max(0.0);
+                    v += *n * ((next - *j) / m);
+                    spin_add(&mut w, turn, next - *j);
+                    *j = next;
                 }
             }
         }
-        // the contacts' force: what the body's own motion needs beyond the
-        // water's force and its weight
+        // the contacts' force and torque: what the body's own motion needs
+        // beyond the water's force, its weight and the water's torque
         self.contact = if touched { (v - v_old) * (m / dt) - force - g * m } else { Vector::zero() };
-        self.force = force;
+        self.contact_torque = if !self.rotates {
+            torque.map(|t| -t)
+        } else if touched {
+            let dl = spin_times(&i_new, &std::array::from_fn(|a| (w[a] - w_old[a]) / dt));
+            std::array::from_fn(|a| dl[a] - torque[a])
+        } else {
+            [0.0; 3]
+        };
         self.acceleration = (v - v_old) * (1.0 / dt);
+        self.spin_rate = std::array::from_fn(|a| (w[a] - w_old[a]) / dt);
         self.velocity = v;
+        self.spin = w;
         self.displacement = x;
-        let s = &mut walls.shapes[self.shape];
-        s.offset = x;
-        s.velocity = v;
+        self.orientation = q;
+        self.stand(walls);
     }
 
-    /// The pressure force on the body as the integral of the water's
-    /// pressure over its surface, −Σ p_q n_q A_q, each p_q the Shepard
-    /// average of the wet particles within `reach` of the point carried
-    /// hydrostatically to it (a pressure probe, docs/physics.md eq. 17.1;
-    /// a dry point reads 0), the body standing displaced by `offset`.
-    pub fn pressure_integral(&self, offset: Vector<D>, input: &crate::probes::ProbeInput<'_, D>, reach: f64) -> Vector<D> {
+    /// The pressure force and torque (about the centroid) on the body as
+    /// the integral of the water's pressure over its surface, −Σ p_q n_q A_q
+    /// and −Σ r_q × p_q n_q A_q, each p_q the Shepard average of the wet
+    /// particles within `reach` of the point carried hydrostatically to it
+    /// (a pressure probe, docs/physics.md eq. 17.1; a dry point reads 0),
+    /// the body standing where its shape `s` stands.
+    pub fn pressure_integral(&self, s: &FacetWall<D>, input: &crate::probes::ProbeInput<'_, D>, reach: f64) -> (Vector<D>, Spin) {
         use crate::probes::{sample, Probe};
-        let probes: Vec<Probe<D>> = self.quadrature.iter().map(|(x, _, _)| Probe::Pressure { point: *x + offset, reach, nearest: false }).collect();
+        let points: Vec<Vector<D>> = self.quadrature.iter().map(|(x, _, _)| s.to_space(x)).collect();
+        let probes: Vec<Probe<D>> = points.iter().map(|x| Probe::Pressure { point: *x, reach, nearest: false }).collect();
         let mut p = Vec::with_capacity(probes.len());
         sample(&probes, input, &mut p);
-        let mut f = Vector::zero();
-        for ((_, n, a), p) in self.quadrature.iter().zip(&p) {
+        let c = s.to_space(&self.centroid);
+        let (mut f, mut t) = (Vector::zero(), [0.0; 3]);
+        for (((_, n, a), p), x) in self.quadrature.iter().zip(&p).zip(&points) {
             if p.is_finite() {
-                f -= *n * (p * a);
+                let fq = s.direction_to_space(n) * -(p * a);
+                f += fq;
+                spin_add(&mut t, &moment(&(*x - c), &fq), 1.0);
             }
         }
-        f
+        (f, t)
     }
 
     /// Where its reference point is now.
     pub fn position(&self) -> Vector<D> {
-        self.reference + self.displacement
+        if self.orientation == Orientation::IDENTITY {
+            return self.reference + self.displacement;
+        }
+        self.centroid + self.displacement + self.orientation.rotate(&(self.reference - self.centroid))
     }
+}
+
+/// Vertices within (1 + slop) of the clearance count as touching: a face
+/// resting on a plane touches by both ends, though one stands a little
+/// higher (without it the body rocks on one corner at a tiny rate).
+const CONTACT_SLOP: f64 = 0.05;
+
+/// Sweeps of the contact impulses per step (a few vertices: cheap).
+const CONTACT_PASSES: usize = 20;
+
+fn cross(a: &Spin, b: &Spin) -> Spin {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 #[cfg(test)]
@@ -178,6 +350,156 @@ mod tests {
         w
     }
 
+    /// A body of the box that turns, reported at its centroid.
+    fn options(added_mass: f64, clearance: f64) -> BodyOptions<2> {
+        BodyOptions { added_mass, added_inertia: added_mass / 1.5, clearance, reference: Vector([0.5, 0.55]), release: 0.0, rotates: true }
+    }
+
+    fn turned_z(angle: f64) -> Orientation {
+        Orientation::IDENTITY.turned(&[0.0, 0.0, 1.0], angle)
+    }
+
+    fn angle(q: &Orientation) -> f64 {
+        2.0 * q.0[3].atan2(q.0[0])
+    }
+
+    /// The solid a polygon or mesh closes has the area, centroid and
+    /// inertia of the formulas: a 0.2 × 0.1 box of mass 1.5, I = m (b² +
+    /// h²)/12; a cube of side 0.1 and mass 2, I = m a²/6 on the diagonal.
+    #[test]
+    fn the_inertia_of_a_box_and_a_cube_is_exact() {
+        let w = tank_with_box();
+        let (area, c, _) = w.shapes[0].mass_properties();
+        assert!((area - 0.02).abs() < 1e-15 && (c - Vector([0.5, 0.55])).norm() < 1e-15, "{area} {c:?}");
+        let b = SurfaceBody::new(&w, 0, 1.5, options(0.0, 0.0)).unwrap();
+        assert!((b.inertia[2][2] - 1.5 * (0.04 + 0.01) / 12.0).abs() < 1e-15, "{:?}", b.inertia);
+        let v: Vec<Vector<3>> = (0..8).map(|k| Vector([0.3 + (k & 1) as f64 * 0.1, ((k >> 1) & 1) as f64 * 0.1, ((k >> 2) & 1) as f64 * 0.1])).collect();
+        let f = vec![[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]];
+        let cube = crate::boundary::FacetWall::<3>::new("cube", v, f, 0.03).unwrap();
+        let (vol, c, s) = cube.mass_properties();
+        assert!((vol - 1e-3).abs() < 1e-17 && (c - Vector([0.35, 0.05, 0.05])).norm() < 1e-15, "{vol} {c:?}");
+        let i = 2.0 / vol * (s[1][1] + s[2][2]);
+        assert!((i - 2.0 * 0.01 / 6.0).abs() < 1e-14 && s[0][1].abs() < 1e-18 && s[1][2].abs() < 1e-18, "{s:?}");
+    }
+
+    /// A shape turned about its pivot answers as the same shape built
+    /// turned: distance and normal at points round it (faces and
+    /// corners), and its surface moves at v + ω × r there.
+    #[test]
+    fn a_turned_shape_is_the_shape_built_turned() {
+        let mut w = tank_with_box();
+        let (c, a) = (Vector([0.5, 0.55]), 0.4f64);
+        let (cs, sn) = (a.cos(), a.sin());
+        let turn = |p: Vector<2>| {
+            let r = p - c;
+            c + Vector([0.03, -0.01]) + Vector([cs * r[0] - sn * r[1], sn * r[0] + cs * r[1]])
+        };
+        let built = w.shapes[0].vertices.iter().map(|p| turn(*p)).collect();
+        let twin = crate::boundary::FacetWall::<2>::new("twin", built, vec![[0, 1], [1, 2], [2, 3], [3, 0]], 0.031).unwrap();
+        let s = &mut w.shapes[0];
+        (s.pivot, s.offset, s.orientation) = (c, Vector([0.03, -0.01]), turned_z(a));
+        (s.velocity, s.spin) = (Vector([0.2, -0.1]), [0.0, 0.0, 3.0]);
+        let mut seen = 0;
+        for i in 0..40 {
+            for j in 0..30 {
+                let x = Vector([0.36 + 0.0075 * i as f64, 0.44 + 0.0075 * j as f64]);
+                match (s.nearest(&x), twin.nearest(&x)) {
+                    (Some(f), Some(g)) => {
+                        assert!((f.d - g.d).abs() < 1e-12 && (f.n - g.n).norm() < 1e-9, "{x:?}: {f:?} against {g:?}");
+                        seen += 1;
+                    }
+                    (None, None) => {}
+                    (f, g) => assert!(f.or(g).unwrap().d.abs() > 0.031 - 1e-9, "{x:?}: {f:?} {g:?}"),
+                }
+            }
+        }
+        assert!(seen > 200, "{seen}");
+        let x = Vector([0.6, 0.6]);
+        let (u, acc) = s.motion_at(&x);
+        let r = x - c - Vector([0.03, -0.01]);
+        assert!((u - Vector([0.2 - 3.0 * r[1], -0.1 + 3.0 * r[0]])).norm() < 1e-14);
+        assert!((acc - r * -9.0).norm() < 1e-13, "centripetal: {acc:?}");
+    }
+
+    /// With no torque a 2D body keeps its spin and turns by ω t; under a
+    /// constant torque it spins up at τ/I once the artificial added
+    /// inertia's start has passed (the m* claim of the module docs for the
+    /// turn), whatever m*.
+    #[test]
+    fn a_free_body_keeps_its_spin_and_spins_up_at_torque_over_inertia() {
+        let g = Vector::zero();
+        for ms in [0.0, 15.0] {
+            let mut w = tank_with_box();
+            let mut b = SurfaceBody::new(&w, 0, 1.5, options(ms, 0.0)).unwrap();
+            b.spin = [0.0, 0.0, 2.0];
+            let dt = 1e-3;
+            for _ in 0..500 {
+                b.place(&mut w, dt);
+                b.advance(&mut w, &[], Vector::zero(), [0.0; 3], g, dt, 1.0);
+            }
+            assert_eq!(b.spin, [0.0, 0.0, 2.0]);
+            assert!((angle(&b.orientation) - 1.0).abs() < 1e-9, "{}", angle(&b.orientation));
+            assert!((b.position() - Vector([0.5, 0.55])).norm() < 1e-15);
+            let tau = 0.3;
+            let i = b.inertia[2][2];
+            let w0 = b.spin[2];
+            for _ in 0..2000 {
+                b.advance(&mut w, &[], Vector::zero(), [0.0, 0.0, tau], g, dt, 1.0);
+            }
+            let lag = dt * tau / i * ms / 1.5;
+            assert!((b.spin[2] - w0 - 2.0 * tau / i + lag).abs() < 1e-6 * tau / i, "m* {ms}: {} against {}", b.spin[2] - w0, 2.0 * tau / i - lag);
+            assert!((b.spin_rate[2] - tau / i).abs() < 1e-6 * tau / i);
+        }
+    }
+
+    /// A 3D body without torque keeps its angular momentum I ω in space
+    /// while its inertia turns with it (the gyroscopic term), to the
+    /// first-order step's error.
+    #[test]
+    fn a_tumbling_box_keeps_its_angular_momentum() {
+        let l0 = 0.01;
+        let lap = crate::mps::stencil::LaplacianWeights { form: crate::scheme::Laplacian::Standard, re: 3.1 * l0, coeff: 1.0 };
+        let (p, n) = SurfaceWalls::<3>::box_planes(Vector([0.0; 3]), Vector([1.0; 3]), true);
+        let mut w = SurfaceWalls::new(&p, &n, WallTables::compute::<3>(l0, 2.1 * l0, &lap)).unwrap();
+        let (a, b, c) = (0.3, 0.2, 0.1);
+        let v: Vec<Vector<3>> = (0..8).map(|k| Vector([0.3 + (k & 1) as f64 * a, 0.3 + ((k >> 1) & 1) as f64 * b, 0.3 + ((k >> 2) & 1) as f64 * c])).collect();
+        let f = vec![[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]];
+        w.add_shape("brick", v, f).unwrap();
+        let mut body = SurfaceBody::new(&w, 0, 1.0, BodyOptions { added_mass: 2.0, added_inertia: 2.0, clearance: 0.0, reference: Vector([0.45, 0.4, 0.35]), release: 0.0, rotates: true }).unwrap();
+        body.spin = [1.0, 0.5, 2.0];
+        let l = |b: &SurfaceBody<3>| spin_times(&b.orientation.rotate_tensor(&b.inertia), &b.spin);
+        let (l0v, dt) = (l(&body), 1e-4);
+        for _ in 0..10_000 {
+            body.advance(&mut w, &[], Vector::zero(), [0.0; 3], Vector::zero(), dt, 1.0);
+        }
+        let l1 = l(&body);
+        let norm = (l0v.iter().map(|x| x * x).sum::<f64>()).sqrt();
+        let err = (0..3).map(|k| (l1[k] - l0v[k]).powi(2)).sum::<f64>().sqrt();
+        assert!(err < 1e-2 * norm, "{l0v:?} -> {l1:?}");
+        assert!(body.orientation.0 != Orientation::IDENTITY.0 && (body.spin[0] - 1.0).abs() > 1e-3, "it tumbles: {:?}", body.spin);
+    }
+
+    /// A box dropped tilted onto the floor in vacuum lands on a corner,
+    /// turns onto its long face and comes to rest there: both bottom
+    /// corners at the clearance, no spin, the contact carrying its weight.
+    #[test]
+    fn a_tilted_box_falls_onto_its_face() {
+        let mut w = tank_with_box();
+        let mut b = SurfaceBody::new(&w, 0, 1.5, options(0.0, 0.002)).unwrap();
+        b.orientation = turned_z(0.3);
+        let g = Vector([0.0, -9.81]);
+        let dt = 1e-4;
+        for _ in 0..30_000 {
+            b.place(&mut w, dt);
+            b.advance(&mut w, &[0, 1, 2], Vector::zero(), [0.0; 3], g, dt, 1.0);
+        }
+        let a = angle(&b.orientation);
+        assert!(a.abs() < 1e-3, "angle {a}");
+        assert!(b.spin[2].abs() < 1e-3 && b.velocity.norm() < 1e-3, "{:?} {:?}", b.spin, b.velocity);
+        assert!((b.position()[1] - 0.05 - 0.002).abs() < 1e-4, "{:?}", b.position());
+        assert!((b.contact[1] - 1.5 * 9.81).abs() < 0.05 * 1.5 * 9.81, "{:?}", b.contact);
+    }
+
     /// With no water a body falls freely, whatever m*: the artificial added
     /// mass cancels in a steady motion, after a start that lags by
     /// Δt g m*/m in velocity (the transient's sum, Σ z^k Δt g m/(m + m*),
@@ -188,12 +510,12 @@ mod tests {
         let g = Vector([0.0, -9.81]);
         for ms in [0.0, 3.0, 30.0] {
             let mut w = tank_with_box();
-            let mut b = SurfaceBody::new(&w, 0, 1.5, ms, 0.002, Vector([0.5, 0.55]), 0.0).unwrap();
+            let mut b = SurfaceBody::new(&w, 0, 1.5, options(ms, 0.002)).unwrap();
             let dt = 1e-3;
             let mut t = 0.0;
             while t < 0.2 - 1e-12 {
                 b.place(&mut w, dt);
-                b.advance(&mut w, &[0, 1, 2], Vector::zero(), g, dt, 1.0);
+                b.advance(&mut w, &[0, 1, 2], Vector::zero(), [0.0; 3], g, dt, 1.0);
                 t += dt;
             }
             let lag = 9.81 * dt * ms / 1.5;
@@ -203,14 +525,14 @@ mod tests {
             // on to the floor: it stops 2 mm above it
             for _ in 0..2000 {
                 b.place(&mut w, dt);
-                b.advance(&mut w, &[0, 1, 2], Vector::zero(), g, dt, 1.0);
+                b.advance(&mut w, &[0, 1, 2], Vector::zero(), [0.0; 3], g, dt, 1.0);
             }
             assert!((b.position()[1] - 0.05 - 0.002).abs() < 1e-12, "{:?}", b.position());
             assert!(b.velocity[1].abs() < 1e-9 && (b.contact[1] - 1.5 * 9.81).abs() < 1e-6 * 9.81, "{:?} {:?}", b.velocity, b.contact);
             assert_eq!(w.shapes[0].offset, b.displacement);
         }
-        assert!(SurfaceBody::new(&tank_with_box(), 1, 1.0, 0.0, 0.0, Vector::zero(), 0.0).is_err());
-        assert!(SurfaceBody::new(&tank_with_box(), 0, 0.0, 0.0, 0.0, Vector::zero(), 0.0).is_err() && SurfaceBody::new(&tank_with_box(), 0, 1.0, 0.0, 0.0, Vector::zero(), -1.0).is_err());
+        assert!(SurfaceBody::new(&tank_with_box(), 1, 1.0, options(0.0, 0.0)).is_err());
+        assert!(SurfaceBody::new(&tank_with_box(), 0, 0.0, options(0.0, 0.0)).is_err() && SurfaceBody::new(&tank_with_box(), 0, 1.0, BodyOptions { release: -1.0, ..options(0.0, 0.0) }).is_err());
     }
 
     /// The surface points of a body stand for its whole surface: a 2D box's
@@ -247,10 +569,10 @@ mod tests {
         let exact = (f0 - m * 9.81) / (m + ma);
         for (ms, stable) in [(0.0, false), (ma, true), (10.0 * ma, true), (0.5 * (ma - m) + 0.5, true)] {
             let mut w = tank_with_box();
-            let mut b = SurfaceBody::new(&w, 0, m, ms, 0.0, Vector::zero(), 0.0).unwrap();
+            let mut b = SurfaceBody::new(&w, 0, m, options(ms, 0.0)).unwrap();
             for _ in 0..400 {
                 let f = Vector([0.0, f0 - ma * b.acceleration[1]]);
-                b.advance(&mut w, &[], f, g, 1e-4, 1.0);
+                b.advance(&mut w, &[], f, [0.0; 3], g, 1e-4, 1.0);
             }
             let a = b.acceleration[1];
             assert_eq!((a - exact).abs() < 1e-6 * exact.abs(), stable, "m* {ms}: a {a} against {exact}");

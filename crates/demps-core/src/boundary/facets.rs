@@ -13,7 +13,9 @@
 //! `reach`: each cell lists the facets whose box grown by `reach` meets it,
 //! so a query reads one cell.
 
+use crate::dem::kinematics::{spin_cross, Spin};
 use crate::error::{input_err, Result};
+use crate::framework::rigid::Orientation;
 use crate::vector::Vector;
 
 /// A closed surface of D-vertex facets with a cell index for near queries.
@@ -28,12 +30,19 @@ pub struct FacetWall<const D: usize> {
     lo: Vector<D>,
     dims: [usize; D],
     cells: Vec<Vec<u32>>,
-    /// Where the shape stands, as a translation of the vertices given
-    /// (zero but for a free body, `boundary::body`), and the velocity and
-    /// acceleration of its every point.
+    /// Where the shape stands (identity but for a free body,
+    /// `boundary::body`): a point of the vertices as given, `pivot`, moved
+    /// by `offset` and the shape turned about it by `orientation`, so that
+    /// a vertex p stands at pivot + offset + R (p − pivot); the pivot's
+    /// velocity and acceleration, and the spin ω and its rate α, so that
+    /// the surface at r from the moved pivot moves at v + ω × r.
     pub offset: Vector<D>,
     pub velocity: Vector<D>,
     pub acceleration: Vector<D>,
+    pub pivot: Vector<D>,
+    pub orientation: Orientation,
+    pub spin: Spin,
+    pub spin_rate: Spin,
 }
 
 /// The unit normal of a facet from its vertex order: 2D segment a→b of a
@@ -137,7 +146,7 @@ impl<const D: usize> FacetWall<D> {
             hi[a] += h;
         }
         let dims: [usize; D] = std::array::from_fn(|a| (((hi[a] - lo[a]) / h).ceil() as usize).max(1));
-        let mut wall = FacetWall { vertices, facets, normals, reach, lo, dims, cells: vec![Vec::new(); dims.iter().product()], offset: Vector::zero(), velocity: Vector::zero(), acceleration: Vector::zero() };
+        let mut wall = FacetWall { vertices, facets, normals, reach, lo, dims, cells: vec![Vec::new(); dims.iter().product()], offset: Vector::zero(), velocity: Vector::zero(), acceleration: Vector::zero(), pivot: Vector::zero(), orientation: Orientation::IDENTITY, spin: [0.0; 3], spin_rate: [0.0; 3] };
         for k in 0..wall.facets.len() {
             let v = wall.corners(k);
             let (mut a0, mut a1) = ([0usize; D], [0usize; D]);
@@ -220,8 +229,98 @@ impl<const D: usize> FacetWall<D> {
     /// from x, the one the point is most clearly in front of or behind
     /// (exact for a convex or concave edge).
     pub fn nearest(&self, x: &Vector<D>) -> Option<Feature<D>> {
-        // in the frame of the vertices as given (x − 0 = x: a static shape's bits)
-        let x = &(*x - self.offset);
+        let mut f = self.nearest_as_given(&self.to_frame(x))?;
+        if self.turned() {
+            f.n = self.orientation.rotate(&f.n);
+            for c in &mut f.corner {
+                c.1 = self.orientation.rotate(&c.1);
+            }
+        }
+        Some(f)
+    }
+
+    /// The shape is turned from the vertices as given.
+    #[inline]
+    pub fn turned(&self) -> bool {
+        self.orientation != Orientation::IDENTITY
+    }
+
+    /// A point in space in the frame of the vertices as given: x − offset
+    /// (a static shape's bits: x − 0 = x), pivot + R⁻¹ (x − offset − pivot)
+    /// when turned.
+    #[inline]
+    pub fn to_frame(&self, x: &Vector<D>) -> Vector<D> {
+        if self.turned() {
+            self.pivot + self.orientation.inverse().rotate(&(*x - self.offset - self.pivot))
+        } else {
+            *x - self.offset
+        }
+    }
+
+    /// A point of the vertices' frame in space (the inverse of
+    /// [`Self::to_frame`]), and a direction.
+    #[inline]
+    pub fn to_space(&self, p: &Vector<D>) -> Vector<D> {
+        if self.turned() {
+            self.pivot + self.offset + self.orientation.rotate(&(*p - self.pivot))
+        } else {
+            *p + self.offset
+        }
+    }
+
+    #[inline]
+    pub fn direction_to_space(&self, n: &Vector<D>) -> Vector<D> {
+        if self.turned() { self.orientation.rotate(n) } else { *n }
+    }
+
+    /// Velocity and acceleration of the surface at the point x of space:
+    /// v + ω × r and a + α × r + ω × (ω × r), r from the moved pivot.
+    #[inline]
+    pub fn motion_at(&self, x: &Vector<D>) -> (Vector<D>, Vector<D>) {
+        if self.spin == [0.0; 3] && self.spin_rate == [0.0; 3] {
+            return (self.velocity, self.acceleration);
+        }
+        let r = *x - self.pivot - self.offset;
+        let wr = spin_cross(&self.spin, &r);
+        (self.velocity + wr, self.acceleration + spin_cross(&self.spin_rate, &r) + spin_cross(&self.spin, &wr))
+    }
+
+    /// Volume (area in 2D), centroid and second moment ∫ (r − c)(r − c)ᵀ
+    /// about the centroid (as 3×3, z row and column zero in 2D) of the
+    /// solid the facets close, from the simplices (0, facet): a simplex of
+    /// edge vectors v_k has volume det/D! and ∫ x xᵀ = det/(D+2)!
+    /// (Σ v_k v_kᵀ + (Σ v_k)(Σ v_k)ᵀ). Exact for the polygon or mesh.
+    pub fn mass_properties(&self) -> (f64, Vector<D>, [[f64; 3]; 3]) {
+        let o = self.vertices[self.facets[0][0]]; // the apex: near the shape, for round-off
+        let (fact, fact2) = if D == 2 { (2.0, 24.0) } else { (6.0, 120.0) };
+        let (mut vol, mut first, mut second) = (0.0, [0.0; 3], [[0.0; 3]; 3]);
+        for k in 0..self.facets.len() {
+            let v: [[f64; 3]; D] = self.corners(k).map(|p| {
+                let d = p - o;
+                [d[0], d[1], if D == 3 { d[2] } else { 0.0 }]
+            });
+            let det = if D == 2 {
+                v[0][0] * v[1][1] - v[0][1] * v[1][0]
+            } else {
+                let (a, b, c) = (v[0], v[1 % D], v[2 % D]);
+                a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0])
+            };
+            vol += det / fact;
+            let sum: [f64; 3] = std::array::from_fn(|a| v.iter().map(|p| p[a]).sum());
+            for a in 0..3 {
+                first[a] += det / fact * sum[a] / (D as f64 + 1.0);
+                for b in 0..3 {
+                    second[a][b] += det / fact2 * (v.iter().map(|p| p[a] * p[b]).sum::<f64>() + sum[a] * sum[b]);
+                }
+            }
+        }
+        let c: [f64; 3] = first.map(|x| x / vol);
+        let central = std::array::from_fn(|a| std::array::from_fn(|b| second[a][b] - vol * c[a] * c[b]));
+        (vol, o + Vector(std::array::from_fn(|a| c[a])), central)
+    }
+
+    /// [`Self::nearest`] of a point already in the vertices' frame.
+    fn nearest_as_given(&self, x: &Vector<D>) -> Option<Feature<D>> {
         let mut idx = 0;
         let mut stride = 1;
         for a in 0..D {

@@ -20,6 +20,7 @@
 
 use super::wall::{SurfaceWalls, MAX_NEAR};
 use super::weights::WallTerms;
+use crate::dem::kinematics::{moment, spin_add, Spin};
 use crate::particles::Kind;
 use crate::vector::Vector;
 use rayon::prelude::*;
@@ -55,16 +56,21 @@ pub struct WallForces<const D: usize> {
     pub pressure: Vec<Vector<D>>,
     /// From the viscous term's no-slip mirror.
     pub viscous: Vec<Vector<D>>,
+    /// The viscous force's moment about each shape's pivot where it stands
+    /// (a free body's centroid), each particle's force taken at the
+    /// particle; zero for the planes.
+    pub viscous_moment: Vec<Spin>,
 }
 
 /// The pressure and viscous force of the water on every wall into `out`.
 pub fn wall_forces<const D: usize>(walls: &SurfaceWalls<D>, c: &WallForceInput<D>, out: &mut WallForces<D>) {
-    let (pressure, viscous) = (&mut out.pressure, &mut out.viscous);
     let n_walls = walls.count();
-    let blocks: Vec<Vec<(Vector<D>, Vector<D>)>> = (0..c.pos.len().div_ceil(BLOCK))
+    let n_planes = walls.planes.len();
+    let centres: Vec<Vector<D>> = walls.shapes.iter().map(|s| s.pivot + s.offset).collect();
+    let blocks: Vec<Vec<(Vector<D>, Vector<D>, Spin)>> = (0..c.pos.len().div_ceil(BLOCK))
         .into_par_iter()
         .map(|b| {
-            let mut sum = vec![(Vector::zero(), Vector::zero()); n_walls];
+            let mut sum = vec![(Vector::zero(), Vector::zero(), [0.0; 3]); n_walls];
             let mut parts = [(0usize, WallTerms::zero()); MAX_NEAR];
             for i in b * BLOCK..((b + 1) * BLOCK).min(c.pos.len()) {
                 if !c.kind[i].moves() {
@@ -73,21 +79,29 @@ pub fn wall_forces<const D: usize>(walls: &SurfaceWalls<D>, c: &WallForceInput<D
                 let k = walls.terms_by_wall(&c.pos[i], &mut parts);
                 for (w, t) in &parts[..k] {
                     let (fp, fv) = particle_on_wall(c, i, t);
-                    sum[*w].0 += fp;
-                    sum[*w].1 += fv;
+                    let s = &mut sum[*w];
+                    s.0 += fp;
+                    s.1 += fv;
+                    if *w >= n_planes {
+                        spin_add(&mut s.2, &moment(&(c.pos[i] - centres[*w - n_planes]), &fv), 1.0);
+                    }
                 }
             }
             sum
         })
         .collect();
+    let WallForces { pressure, viscous, viscous_moment } = out;
     pressure.clear();
     pressure.resize(n_walls, Vector::zero());
     viscous.clear();
     viscous.resize(n_walls, Vector::zero());
+    viscous_moment.clear();
+    viscous_moment.resize(n_walls, [0.0; 3]);
     for block in blocks {
-        for (w, (fp, fv)) in block.into_iter().enumerate() {
+        for (w, (fp, fv, mv)) in block.into_iter().enumerate() {
             pressure[w] += fp;
             viscous[w] += fv;
+            spin_add(&mut viscous_moment[w], &mv, 1.0);
         }
     }
 }

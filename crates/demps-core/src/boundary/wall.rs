@@ -232,7 +232,9 @@ impl<const D: usize> SurfaceWalls<D> {
         for (w, s) in self.shapes.iter().enumerate() {
             if let Some(f) = s.nearest(x) {
                 if f.d < reach && k < MAX_NEAR {
-                    out[k] = Near { d: f.d, n: f.n, u: s.velocity, a: s.acceleration, face: f.face, corner: f.corner, corner_planes: f.corner_planes, wall: self.planes.len() + w };
+                    // the surface's motion at the point nearest x (a turning body's differs along it)
+                    let (u, a) = s.motion_at(&(*x - f.n * f.d));
+                    out[k] = Near { d: f.d, n: f.n, u, a, face: f.face, corner: f.corner, corner_planes: f.corner_planes, wall: self.planes.len() + w };
                     k += 1;
                 }
             }
@@ -284,7 +286,7 @@ impl<const D: usize> SurfaceWalls<D> {
         for s in &self.shapes {
             if let Some(ft) = s.nearest(x) {
                 if ft.d < reach {
-                    f(ft.d.max(0.0), ft.n, s.velocity);
+                    f(ft.d.max(0.0), ft.n, s.motion_at(&(*x - ft.n * ft.d)).0);
                 }
             }
         }

@@ -42,6 +42,36 @@ pub fn spin_add(a: &mut Spin, b: &Spin, s: f64) {
     }
 }
 
+/// I ω for a 3×3 inertia I (2D: only I_zz matters, as ω is along z).
+#[inline]
+pub fn spin_times(i: &[[f64; 3]; 3], w: &Spin) -> Spin {
+    std::array::from_fn(|a| (0..3).map(|b| i[a][b] * w[b]).sum())
+}
+
+/// ω = I⁻¹ L: in 2D L_z / I_zz, in 3D by Cramer's rule; zero where the
+/// inertia is singular (a single particle does not rotate).
+pub fn solve_spin<const D: usize>(i: &[[f64; 3]; 3], l: &Spin) -> Spin {
+    if D == 2 {
+        return if i[2][2] > 0.0 { [0.0, 0.0, l[2] / i[2][2]] } else { [0.0; 3] };
+    }
+    let det = det3(i);
+    if det == 0.0 {
+        return [0.0; 3];
+    }
+    // column k of I replaced by L
+    std::array::from_fn(|k| {
+        let mut a = *i;
+        for r in 0..3 {
+            a[r][k] = l[r];
+        }
+        det3(&a) / det
+    })
+}
+
+pub fn det3(a: &[[f64; 3]; 3]) -> f64 {
+    a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -17,7 +17,7 @@
 
 use super::contact_film::{give_film, FilmScratch};
 use super::{SolidModel, StepView};
-use crate::dem::kinematics::{moment, spin_cross, Spin};
+use crate::dem::kinematics::{det3, moment, solve_spin, spin_cross, spin_times, Spin};
 use crate::error::{input_err, Result};
 use crate::particles::{Kind, Particles, NO_BODY};
 use crate::state::{State, Values};
@@ -49,6 +49,28 @@ impl Orientation {
         ];
         let n = p.iter().map(|x| x * x).sum::<f64>().sqrt();
         Orientation(p.map(|x| x / n))
+    }
+
+    /// The inverse turn R⁻¹ = Rᵀ (the conjugate quaternion).
+    pub fn inverse(self) -> Orientation {
+        let [w, x, y, z] = self.0;
+        Orientation([w, -x, -y, -z])
+    }
+
+    /// R as a 3×3 matrix (2D: a turn about z, the top-left block).
+    pub fn matrix(&self) -> [[f64; 3]; 3] {
+        let [w, x, y, z] = self.0;
+        [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        ]
+    }
+
+    /// R A Rᵀ: a tensor of the body's frame (its inertia) in space.
+    pub fn rotate_tensor(&self, a: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+        let r = self.matrix();
+        std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| (0..3).map(|l| r[i][k] * a[k][l] * r[j][l]).sum::<f64>()).sum()))
     }
 
     /// R v for an in-space vector.
@@ -368,11 +390,6 @@ fn inertia<const D: usize>(q: &[Vector<D>], m: &[f64]) -> [[f64; 3]; 3] {
     i3
 }
 
-/// I ω (the angular momentum of a rigid rotation about the centroid).
-fn spin_times(i: &[[f64; 3]; 3], w: &Spin) -> Spin {
-    std::array::from_fn(|a| (0..3).map(|b| i[a][b] * w[b]).sum())
-}
-
 fn inverse_inertia_exists<const D: usize>(q: &[Vector<D>], m: &[f64]) -> bool {
     let i = inertia(q, m);
     let scale = i[0][0] + i[1][1] + i[2][2];
@@ -385,26 +402,7 @@ fn inverse_inertia_exists<const D: usize>(q: &[Vector<D>], m: &[f64]) -> bool {
 
 /// ω = I⁻¹ L (a single particle, whose inertia is zero, does not rotate).
 fn angular_velocity<const D: usize>(q: &[Vector<D>], m: &[f64], l: &Spin) -> Spin {
-    let i = inertia(q, m);
-    if D == 2 {
-        return if i[2][2] > 0.0 { [0.0, 0.0, l[2] / i[2][2]] } else { [0.0; 3] };
-    }
-    let det = det3(&i);
-    if det == 0.0 {
-        return [0.0; 3];
-    }
-    // Cramer's rule: column k of I replaced by L.
-    std::array::from_fn(|k| {
-        let mut a = i;
-        for r in 0..3 {
-            a[r][k] = l[r];
-        }
-        det3(&a) / det
-    })
-}
-
-fn det3(a: &[[f64; 3]; 3]) -> f64 {
-    a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    solve_spin::<D>(&inertia(q, m), l)
 }
 
 /// Every rigid body of a run.

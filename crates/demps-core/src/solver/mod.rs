@@ -37,7 +37,7 @@ mod timestep;
 
 pub use stats::{PhaseTimes, StepStats};
 
-use crate::boundary::{SurfaceBody, SurfaceWalls, WallForces, WallTables, WallTerms};
+use crate::boundary::{BodyOptions, SurfaceBody, SurfaceWalls, WallForces, WallTables, WallTerms};
 use crate::error::{check_lengths, input_err, Error, Result};
 use crate::framework::{NoSolids, SolidModel, StepView};
 use crate::mps::ghost::GhostReference;
@@ -308,18 +308,18 @@ impl<const D: usize> Simulation<D> {
 
     /// Wall shape `shape` (its index among the shapes of
     /// `set_surface_walls`) is a free body of mass `mass` with the
-    /// artificial added mass `added_mass`, kept `clearance` off the static
-    /// planes, reported at `reference`, held at rest until `release`
-    /// (docs/physics.md §18.12); after
-    /// `set_surface_walls`, before the first step. Returns its index.
-    pub fn add_surface_body(&mut self, shape: usize, mass: f64, added_mass: f64, clearance: f64, reference: Vector<D>, release: f64) -> Result<usize> {
+    /// artificial added mass, clearance off the static planes, reference
+    /// point, release time and freedom to turn of `options`
+    /// (docs/physics.md §18.12); after `set_surface_walls`, before the
+    /// first step. Returns its index.
+    pub fn add_surface_body(&mut self, shape: usize, mass: f64, options: BodyOptions<D>) -> Result<usize> {
         let Some(w) = self.walls.as_ref() else {
             return input_err("surface_body", "the run has no surface walls (geometry.tank.walls = \"surface\")");
         };
         if self.bodies.iter().any(|b| b.shape == shape) {
             return input_err("surface_body.shape", format!("{shape} is a body already"));
         }
-        self.bodies.push(SurfaceBody::new(w, shape, mass, added_mass, clearance, reference, release)?);
+        self.bodies.push(SurfaceBody::new(w, shape, mass, options)?);
         Ok(self.bodies.len() - 1)
     }
 
@@ -352,11 +352,13 @@ impl<const D: usize> Simulation<D> {
             let k = n_planes + b.shape;
             let f = &self.wall_force;
             let viscous = f.viscous.get(k).copied().unwrap_or_default();
+            let viscous_moment = f.viscous_moment.get(k).copied().unwrap_or_default();
             // the pressure over its surface, not the reaction of the wall
             // sites: that one depends on the gaps of the first row, which
             // a moving body makes uneven (docs/physics.md §18.12)
-            let pressure = b.pressure_integral(w.shapes[b.shape].offset, &input, 2.0 * self.params.l0);
-            b.advance(w, &fixed, pressure + viscous, self.params.gravity, dt, self.time + dt);
+            let (pressure, moment) = b.pressure_integral(&w.shapes[b.shape], &input, 2.0 * self.params.l0);
+            let torque = std::array::from_fn(|a| moment[a] + viscous_moment[a]);
+            b.advance(w, &fixed, pressure + viscous, torque, self.params.gravity, dt, self.time + dt);
         }
     }
 
