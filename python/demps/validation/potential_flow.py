@@ -1,4 +1,5 @@
-"""How fast can a 2D block rise? Potential-flow limits for Wu's floating block.
+"""How fast can a 2D block rise, how fast does it roll? Potential-flow limits
+for Wu's floating block and a floating box's roll.
 
 A rectangular block of width w and height b rises from the floor of a
 rectangular tank of width L with water of still depth H. In inviscid flow
@@ -27,6 +28,10 @@ with no drag. Real 2D water lies between the two surface limits, and drag
 only slows it. The experiment of Wu et al. (2014) rises faster than the
 free-surface limit from any start on the floor (docs/validation.md "Rigid
 blocks"), which no 2D model can do.
+
+A floating block's roll about its centroid has the added inertia of the
+same problem with d phi/dn = (e_z x r).n on its wetted faces, and its small
+oscillations the period 2 pi sqrt((I + I_a)/(rho g A GM)) (`roll_period`).
 
 phi is solved by finite volumes on a uniform grid of square cells (cell
 centres, five-point stencil, the body's and the walls' fluxes exact, the
@@ -79,8 +84,6 @@ def _cells(x: float, cell: float, what: str) -> int:
 def added_mass(tank: Tank, gap: float, *, top: str = "free", cell: float = 5e-4) -> float:
     """m_a [kg/m] of the block with its bottom `gap` above the floor and the
     still surface `top` ("free": phi = 0, "lid": d phi/dn = 0)."""
-    if top not in TOPS:
-        raise ValueError(f"top = {top!r}: must be one of {', '.join(TOPS)}")
     nx, ny = _cells(tank.length, cell, "tank length"), _cells(tank.depth, cell, "water depth")
     i0 = _cells((tank.length - tank.width) / 2, cell, "wall-to-block distance")
     i1 = i0 + _cells(tank.width, cell, "block width")
@@ -90,48 +93,93 @@ def added_mass(tank: Tank, gap: float, *, top: str = "free", cell: float = 5e-4)
         raise ValueError(f"gap = {gap:g} m: the block must have water under and over it")
     body = np.zeros((nx, ny), bool)
     body[i0:i1, j0:j1] = True
+    return _kinetic_energy(body, cell, lambda x, y: (0.0 * x, 1.0 + 0.0 * y), top,
+                           tank.water_density)
+
+
+def roll_added_inertia(tank: Tank, *, top: str = "free", cell: float = 5e-4) -> float:
+    """I_a [kg m^2/m] of the block floating at its draft (rho_b/rho_w) height,
+    turning at unit rate about its centroid (its roll, uncoupled from
+    sway), the still surface `top` as in `added_mass`: the potential has
+    d phi/dn = (e_z x r).n on the wetted faces, r from the centroid."""
+    nx, ny = _cells(tank.length, cell, "tank length"), _cells(tank.depth, cell, "water depth")
+    draft = tank.body_density / tank.water_density * tank.height
+    i0 = _cells((tank.length - tank.width) / 2, cell, "wall-to-block distance")
+    i1 = i0 + _cells(tank.width, cell, "block width")
+    j0 = ny - _cells(draft, cell, "draft")
+    if not 0 < draft < tank.height or j0 < 1:
+        raise ValueError(f"draft {draft:g} m: the block must float with water under it")
+    body = np.zeros((nx, ny), bool)
+    body[i0:i1, j0:] = True
+    xc, yc = tank.length / 2, tank.depth - draft + tank.height / 2
+    return _kinetic_energy(body, cell, lambda x, y: (-(y - yc), x - xc), top, tank.water_density)
+
+
+def roll_period(tank: Tank, *, top: str = "free", cell: float = 5e-4) -> float:
+    """The natural roll period [s] of the floating block, small angles:
+    T = 2 pi sqrt((I + I_a)/(rho_w g A GM)), A the submerged area (draft d
+    times width b) and GM = b^2/(12 d) + d/2 - h/2 the metacentric height
+    (nan when it is not positive: the upright block is unstable)."""
+    b, h = tank.width, tank.height
+    d = tank.body_density / tank.water_density * h
+    gm = b * b / (12 * d) + d / 2 - h / 2
+    if gm <= 0:
+        return float("nan")
+    inertia = tank.mass * (b * b + h * h) / 12
+    i_a = roll_added_inertia(tank, top=top, cell=cell)
+    return float(2 * np.pi * np.sqrt((inertia + i_a) / (tank.water_density * G * b * d * gm)))
+
+
+def _kinetic_energy(body: np.ndarray, cell: float, speed, top: str, rho: float) -> float:
+    """rho int |grad phi|^2 dA of the water round the cells `body` (True:
+    solid; the grid is the tank, its last row the still surface) moving at
+    speed(x, y) -> (u, v) at its faces (module docs)."""
+    if top not in TOPS:
+        raise ValueError(f"top = {top!r}: must be one of {', '.join(TOPS)}")
+    nx, ny = body.shape
     index = np.full((nx, ny), -1)
     index[~body] = np.arange((~body).sum())
     n = int((~body).sum())
     diag = np.zeros(n)
     rhs = np.zeros(n)
     rows, cols = [], []
+    ci, cj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    fluid = index >= 0
     for axis, step in ((0, 1), (0, -1), (1, 1), (1, -1)):
         # each fluid cell against its neighbour in direction `step` on `axis`
-        me = np.moveaxis(index, axis, 0)
-        other = np.full_like(me, -2)          # -2: outside the tank
-        if step > 0:
-            other[:-1] = me[1:]
-        else:
-            other[1:] = me[:-1]
-        me, other = me.ravel(), other.ravel()
-        fluid = me >= 0
+        shift = (step, 0) if axis == 0 else (0, step)
+        oi, oj = ci + shift[0], cj + shift[1]
+        inside = (oi >= 0) & (oi < nx) & (oj >= 0) & (oj < ny)
+        other = np.full((nx, ny), -2)          # -2: outside the tank
+        other[inside] = index[oi[inside], oj[inside]]
         pair = fluid & (other >= 0)
-        rows.append(me[pair])
+        rows.append(index[pair])
         cols.append(other[pair])
-        np.add.at(diag, me[pair], 1.0)
-        # a face on the block: the water's normal speed there is the block's,
-        # unit upward: flux cell * e_y . e, with e the face's direction
-        if axis == 1:
-            on_body = fluid & (other == -1)
-            np.add.at(rhs, me[on_body], cell * step)
+        np.add.at(diag, index[pair], 1.0)
+        # a face on the body: the water's normal speed there is the body's,
+        # flux cell * u . e, with e the face's direction
+        on_body = fluid & (other == -1)
+        xf = (ci[on_body] + 0.5 + 0.5 * shift[0]) * cell
+        yf = (cj[on_body] + 0.5 + 0.5 * shift[1]) * cell
+        np.add.at(rhs, index[on_body], cell * step * speed(xf, yf)[axis])
     if top == "free":
         surface = index[:, ny - 1]
         diag[surface[surface >= 0]] += 2.0    # mirror cell phi = -phi
     import scipy.sparse as sparse
     import scipy.sparse.linalg as sparse_linalg
-    a = sparse.csr_matrix((np.concatenate([-np.ones(len(np.concatenate(rows))), diag]),
-                           (np.concatenate([*rows, np.arange(n)]),
-                            np.concatenate([*cols, np.arange(n)]))), shape=(n, n))
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    a = sparse.csr_matrix((np.concatenate([-np.ones(len(rows)), diag]),
+                           (np.concatenate([rows, np.arange(n)]),
+                            np.concatenate([cols, np.arange(n)]))), shape=(n, n))
     if top == "lid":
-        # phi is fixed only up to a constant: pin one cell far from the block
+        # phi is fixed only up to a constant: pin one cell far from the body
         a = a.tolil()
         a[0, :] = 0.0
         a[0, 0] = 1.0
         rhs[0] = 0.0
         a = a.tocsr()
     phi = sparse_linalg.spsolve(a.tocsc(), rhs)
-    return float(tank.water_density * phi @ rhs)
+    return float(rho * phi @ rhs)
 
 
 @dataclass
