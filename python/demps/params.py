@@ -674,8 +674,9 @@ PARAMS: list[Param] = [
           range=POSITIVE,
           doc="A surface wall shape (wall = true, walls = \"surface\"; not a plane) with a "
               "density is a free body: it moves and turns under the water's pressure "
-              "integrated over its surface (force and torque), its weight and its contact "
-              "with the tank's static planes, without particles and with a smooth surface; "
+              "integrated over its surface (force and torque), its weight and its contacts "
+              "with the tank's static planes, the other wall shapes and the other free "
+              "bodies, without particles and with a smooth surface; "
               "of uniform density, its inertia that of the solid its facets close. Its "
               "motion, force and torque are in bodies.csv.",
           equation="docs/physics.md §18.12"),
@@ -695,9 +696,10 @@ PARAMS: list[Param] = [
               "released at once it sinks until the water's pressure is there (0.3 s settles "
               "still water; count the body's time from its release)."),
     Param("geometry.shape", "body_clearance", "float", "l0", 0.5, range=NON_NEGATIVE,
-          doc="The gap a free surface body's vertices keep from the tank's static planes: "
-              "there the velocity into the plane of every vertex that touches is taken out "
-              "by impulses (inelastic contacts without friction)."),
+          doc="The gap a free surface body's vertices keep from the tank's static planes, "
+              "the other wall shapes and the other free bodies (whose vertices keep it from "
+              "this one): there the velocity into the obstacle of every vertex that touches "
+              "is taken out by impulses (inelastic contacts without friction)."),
     Param("geometry.shape", "body_rotation", "bool", None, True,
           doc="A free surface body turns under the water's torque (about its centroid, "
               "with the artificial added inertia of body_added_inertia). false: it only translates, as "

@@ -194,26 +194,27 @@ impl<const D: usize> SurfaceBody<D> {
         self.put(&mut walls.shapes[self.shape], self.displacement, self.orientation);
     }
 
-    /// After the step's pressure: the water's force `force` and torque
-    /// `torque` move and turn the body over `dt` with gravity `g` (module
-    /// docs), then the contacts with the static planes of `walls` (the
-    /// first `static_planes`) stop it at `clearance`: the body is put back
-    /// along the plane's normal by its deepest vertex, and the velocity
-    /// into the plane of every vertex at the clearance taken out by
-    /// impulses there (inelastic contacts, without friction). The shape is left where the body ends. `time` is
-    /// the step's end: before the release the body stays at rest, held by
-    /// a contact force and torque.
+    /// After the step's pressure, for one body alone: [`advance_bodies`]
+    /// with the water's force `force` and torque `torque`.
+    #[allow(clippy::too_many_arguments)]
     pub fn advance(&mut self, walls: &mut SurfaceWalls<D>, static_planes: &[usize], force: Vector<D>, torque: Spin, g: Vector<D>, dt: f64, time: f64) {
+        advance_bodies(std::slice::from_mut(self), walls, static_planes, &[(force, torque)], g, dt, time);
+    }
+
+    /// The free update of the step (module docs), before any contact: the
+    /// body's velocity, spin, displacement and orientation where it would
+    /// end. Returns false for a body still held (it stays at rest).
+    fn free_step(&mut self, force: Vector<D>, torque: Spin, g: Vector<D>, dt: f64, time: f64) -> bool {
         let (m, ms) = (self.mass, self.added_mass);
         self.force = force;
         self.torque = torque;
         if time <= self.release {
             self.contact = -(force + g * m);
             self.contact_torque = torque.map(|t| -t);
-            return;
+            return false;
         }
         let (v_old, w_old) = (self.velocity, self.spin);
-        let mut v = v_old + (force + g * m + self.free_acceleration * ms) * (dt / (m + ms));
+        let v = v_old + (force + g * m + self.free_acceleration * ms) * (dt / (m + ms));
         self.free_acceleration = (v - v_old) * (1.0 / dt);
         let mut w = w_old;
         if self.rotates {
@@ -226,67 +227,38 @@ impl<const D: usize> SurfaceBody<D> {
             let dw = solve_spin::<D>(&i, &rhs);
             spin_add(&mut w, &dw, dt / (1.0 + ratio));
             self.free_spin_rate = std::array::from_fn(|a| (w[a] - w_old[a]) / dt);
+            self.orientation = self.orientation.turned(&w, dt);
         }
-        let q = if self.rotates { self.orientation.turned(&w, dt) } else { self.orientation };
-        let i_new = q.rotate_tensor(&self.inertia);
-        let mut x = self.displacement + v * dt;
-        let vertices = &walls.shapes[self.shape].vertices;
-        let arms: Vec<Vector<D>> = vertices.iter().map(|p| q.rotate(&(*p - self.centroid))).collect();
-        // put it back out of every static plane by its deepest vertex
-        let mut touched = false;
-        for &k in static_planes {
-            let pl = walls.planes[k];
-            let lowest = arms.iter().map(|r| pl.distance(&(self.centroid + x + *r))).fold(f64::INFINITY, f64::min);
-            if lowest < self.clearance {
-                touched = true;
-                x += pl.normal * (self.clearance - lowest);
-            }
-        }
-        if touched {
-            // the vertices at the clearance (`CONTACT_SLOP`): impulses j_k n_k ≥ 0 there that
-            // stop every one's velocity into its plane, found together by
-            // projected Gauss–Seidel (a face on the floor rests on two)
-            let (centre, reach, rotates) = (self.centroid + x, self.clearance * (1.0 + CONTACT_SLOP) + 1e-12, self.rotates);
-            let contacts: Vec<(Vector<D>, Vector<D>, Spin, f64)> = static_planes
-                .iter()
-                .flat_map(|&k| {
-                    let pl = walls.planes[k];
-                    arms.iter().filter(move |r| pl.distance(&(centre + **r)) < reach).map(move |r| (pl.normal, *r))
-                })
-                .map(|(n, r)| {
-                    let turn = if rotates { solve_spin::<D>(&i_new, &moment(&r, &n)) } else { [0.0; 3] };
-                    (n, r, turn, 1.0 / m + spin_cross(&turn, &r).dot(&n))
-                })
-                .collect();
-            let mut sum = vec![0.0; contacts.len()];
-            for _ in 0..CONTACT_PASSES {
-                for ((n, r, turn, k), j) in contacts.iter().zip(&mut sum) {
-                    let into = (v + spin_cross(&w, r)).dot(n);
-                    let next = (*j - into / k).max(0.0);
-                    v += *n * ((next - *j) / m);
-                    spin_add(&mut w, turn, next - *j);
-                    *j = next;
-                }
-            }
-        }
-        // the contacts' force and torque: what the body's own motion needs
-        // beyond the water's force, its weight and the water's torque
-        self.contact = if touched { (v - v_old) * (m / dt) - force - g * m } else { Vector::zero() };
+        self.velocity = v;
+        self.spin = w;
+        self.displacement += v * dt;
+        true
+    }
+
+    /// After the contacts: the contacts' force and torque (what the body's
+    /// own motion needs beyond the water's force, its weight and the
+    /// water's torque; for a body that does not turn, the guide's torque)
+    /// and the step's accelerations, from the velocity and spin `before`.
+    fn finish(&mut self, before: (Vector<D>, Spin), touched: bool, g: Vector<D>, dt: f64) {
+        let (v_old, w_old) = before;
+        let m = self.mass;
+        self.contact = if touched { (self.velocity - v_old) * (m / dt) - self.force - g * m } else { Vector::zero() };
+        let rate: Spin = std::array::from_fn(|a| (self.spin[a] - w_old[a]) / dt);
         self.contact_torque = if !self.rotates {
-            torque.map(|t| -t)
+            self.torque.map(|t| -t)
         } else if touched {
-            let dl = spin_times(&i_new, &std::array::from_fn(|a| (w[a] - w_old[a]) / dt));
-            std::array::from_fn(|a| dl[a] - torque[a])
+            let dl = spin_times(&self.orientation.rotate_tensor(&self.inertia), &rate);
+            std::array::from_fn(|a| dl[a] - self.torque[a])
         } else {
             [0.0; 3]
         };
-        self.acceleration = (v - v_old) * (1.0 / dt);
-        self.spin_rate = std::array::from_fn(|a| (w[a] - w_old[a]) / dt);
-        self.velocity = v;
-        self.spin = w;
-        self.displacement = x;
-        self.orientation = q;
-        self.stand(walls);
+        self.acceleration = (self.velocity - v_old) * (1.0 / dt);
+        self.spin_rate = rate;
+    }
+
+    /// The inverse mass and inertia a contact sees (zero: it does not move).
+    fn mobility(&self) -> (f64, Option<[[f64; 3]; 3]>) {
+        (1.0 / self.mass, self.rotates.then(|| self.orientation.rotate_tensor(&self.inertia)))
     }
 
     /// The pressure force and torque (about the centroid) on the body as
@@ -319,6 +291,168 @@ impl<const D: usize> SurfaceBody<D> {
             return self.reference + self.displacement;
         }
         self.centroid + self.displacement + self.orientation.rotate(&(self.reference - self.centroid))
+    }
+}
+
+/// One contact of a step: body `a` touched at arm `ra` (from its
+/// centroid) by body `b` at arm `rb` (None: a static plane or shape), `n`
+/// the unit normal that pushes `a` away.
+struct Contact<const D: usize> {
+    a: usize,
+    b: Option<usize>,
+    n: Vector<D>,
+    ra: Vector<D>,
+    rb: Vector<D>,
+}
+
+/// Every vertex of shape `s` (where it stands) closer than `reach` to the
+/// surface of shape `t`, or inside it: `each(distance, point, normal out
+/// of t)`.
+fn vertices_near<const D: usize>(s: &FacetWall<D>, t: &FacetWall<D>, reach: f64, mut each: impl FnMut(f64, Vector<D>, Vector<D>)) {
+    for p in &s.vertices {
+        let x = s.to_space(p);
+        if let Some(f) = t.nearest(&x) {
+            if f.d < reach {
+                each(f.d, x, f.n);
+            }
+        }
+    }
+}
+
+/// After the step's pressure: the water's force and torque `loads[k]`
+/// move and turn body k over `dt` with gravity `g` (module docs), then the
+/// contacts stop the bodies at their clearance: with the static planes of
+/// `walls` (the first `static_planes`), with the wall shapes that are no
+/// body, with the bodies still held, and with each other. Each body is put
+/// back out of what it touches by its deepest vertex (between two free
+/// bodies, each by its share of the overlap, in inverse proportion to its
+/// mass), and the velocity into the obstacle of every vertex within
+/// (1 + `CONTACT_SLOP`) of the clearance taken out by impulses there,
+/// found together by projected Gauss–Seidel: inelastic contacts without
+/// friction. The shapes are left where the bodies end. `time` is the
+/// step's end: before its release a body stays at rest, held by a contact
+/// force and torque, and is an obstacle to the others.
+#[allow(clippy::too_many_arguments)]
+pub fn advance_bodies<const D: usize>(bodies: &mut [SurfaceBody<D>], walls: &mut SurfaceWalls<D>, static_planes: &[usize], loads: &[(Vector<D>, Spin)], g: Vector<D>, dt: f64, time: f64) {
+    let before: Vec<(Vector<D>, Spin)> = bodies.iter().map(|b| (b.velocity, b.spin)).collect();
+    let free: Vec<bool> = bodies.iter_mut().zip(loads).map(|(b, (f, t))| b.free_step(*f, *t, g, dt, time)).collect();
+    let owner: Vec<Option<usize>> = (0..walls.shapes.len()).map(|s| bodies.iter().position(|b| b.shape == s)).collect();
+    let mut touched = vec![false; bodies.len()];
+    // positions: out of the planes, then out of the shapes
+    for (k, b) in bodies.iter_mut().enumerate() {
+        if !free[k] {
+            continue;
+        }
+        for &p in static_planes {
+            let pl = walls.planes[p];
+            let lowest = walls.shapes[b.shape].vertices.iter().map(|v| pl.distance(&(b.centroid + b.displacement + b.orientation.rotate(&(*v - b.centroid))))).fold(f64::INFINITY, f64::min);
+            if lowest < b.clearance {
+                touched[k] = true;
+                b.displacement += pl.normal * (b.clearance - lowest);
+            }
+        }
+        b.stand(walls);
+    }
+    for a in 0..bodies.len() {
+        for s in 0..walls.shapes.len() {
+            let other = owner[s];
+            if !free[a] || other == Some(a) || other.is_some_and(|o| o < a && free[o]) {
+                continue; // a pair of free bodies is met once, from its first
+            }
+            let (sa, gap) = (bodies[a].shape, bodies[a].clearance);
+            // the deepest overlap: a's vertices in s (pushes a along n), s's in a (against n)
+            let mut deepest: Option<(f64, Vector<D>)> = None;
+            let mut keep = |d: f64, n: Vector<D>| {
+                if d < gap && deepest.is_none_or(|(e, _)| d < e) {
+                    deepest = Some((d, n));
+                }
+            };
+            vertices_near(&walls.shapes[sa], &walls.shapes[s], gap, |d, _, n| keep(d, n));
+            vertices_near(&walls.shapes[s], &walls.shapes[sa], gap, |d, _, n| keep(d, n * -1.0));
+            let Some((d, n)) = deepest else { continue };
+            let share = match other {
+                Some(o) if free[o] => bodies[o].mass / (bodies[a].mass + bodies[o].mass),
+                _ => 1.0,
+            };
+            touched[a] = true;
+            bodies[a].displacement += n * ((gap - d) * share);
+            bodies[a].stand(walls);
+            if let Some(o) = other.filter(|&o| free[o]) {
+                touched[o] = true;
+                bodies[o].displacement -= n * ((gap - d) * (1.0 - share));
+                bodies[o].stand(walls);
+            }
+        }
+    }
+    // velocities: every vertex at the clearance
+    let mut contacts: Vec<Contact<D>> = Vec::new();
+    for a in 0..bodies.len() {
+        if !touched[a] {
+            continue;
+        }
+        let b = &bodies[a];
+        let (reach, centre) = (b.clearance * (1.0 + CONTACT_SLOP) + 1e-12, b.centroid + b.displacement);
+        let sa = &walls.shapes[b.shape];
+        for &p in static_planes {
+            let pl = walls.planes[p];
+            for v in &sa.vertices {
+                let x = sa.to_space(v);
+                if pl.distance(&x) < reach {
+                    contacts.push(Contact { a, b: None, n: pl.normal, ra: x - centre, rb: Vector::zero() });
+                }
+            }
+        }
+        for (s, t) in walls.shapes.iter().enumerate() {
+            let other = owner[s].filter(|&o| free[o]);
+            if owner[s] == Some(a) || other.is_some_and(|o| o < a && touched[o]) {
+                continue;
+            }
+            let far = |o: Option<usize>, x: Vector<D>| o.map_or(Vector::zero(), |o| x - (bodies[o].centroid + bodies[o].displacement));
+            vertices_near(sa, t, reach, |_, x, n| contacts.push(Contact { a, b: other, n, ra: x - centre, rb: far(other, x) }));
+            vertices_near(t, sa, reach, |_, x, n| contacts.push(Contact { a, b: other, n: n * -1.0, ra: x - centre, rb: far(other, x) }));
+        }
+    }
+    if !contacts.is_empty() {
+        let mobility: Vec<(f64, Option<[[f64; 3]; 3]>)> = bodies.iter().map(|b| b.mobility()).collect();
+        let turn = |k: usize, r: &Vector<D>, n: &Vector<D>| mobility[k].1.map_or([0.0; 3], |i| solve_spin::<D>(&i, &moment(r, n)));
+        // per contact: the turns a unit impulse gives each side, and 1/K
+        let prepared: Vec<(Spin, Spin, f64)> = contacts
+            .iter()
+            .map(|c| {
+                let (ta, tb) = (turn(c.a, &c.ra, &c.n), c.b.map_or([0.0; 3], |o| turn(o, &c.rb, &c.n)));
+                let mut k = mobility[c.a].0 + spin_cross(&ta, &c.ra).dot(&c.n);
+                if let Some(o) = c.b {
+                    k += mobility[o].0 + spin_cross(&tb, &c.rb).dot(&c.n);
+                }
+                (ta, tb, 1.0 / k)
+            })
+            .collect();
+        let mut sum = vec![0.0; contacts.len()];
+        for _ in 0..CONTACT_PASSES {
+            for ((c, (ta, tb, inv_k)), j) in contacts.iter().zip(&prepared).zip(&mut sum) {
+                let mut u = bodies[c.a].velocity + spin_cross(&bodies[c.a].spin, &c.ra);
+                if let Some(o) = c.b {
+                    u -= bodies[o].velocity + spin_cross(&bodies[o].spin, &c.rb);
+                }
+                let next = (*j - u.dot(&c.n) * inv_k).max(0.0);
+                let dj = next - *j;
+                *j = next;
+                let ba = &mut bodies[c.a];
+                ba.velocity += c.n * (dj * mobility[c.a].0);
+                spin_add(&mut ba.spin, ta, dj);
+                if let Some(o) = c.b {
+                    let bo = &mut bodies[o];
+                    bo.velocity -= c.n * (dj * mobility[o].0);
+                    spin_add(&mut bo.spin, tb, -dj);
+                }
+            }
+        }
+    }
+    for (k, b) in bodies.iter_mut().enumerate() {
+        if free[k] {
+            b.finish(before[k], touched[k], g, dt);
+            b.stand(walls);
+        }
     }
 }
 
@@ -477,6 +611,95 @@ mod tests {
         let err = (0..3).map(|k| (l1[k] - l0v[k]).powi(2)).sum::<f64>().sqrt();
         assert!(err < 1e-2 * norm, "{l0v:?} -> {l1:?}");
         assert!(body.orientation.0 != Orientation::IDENTITY.0 && (body.spin[0] - 1.0).abs() > 1e-3, "it tumbles: {:?}", body.spin);
+    }
+
+    /// Two boxes of the tank: the first, and one 0.2 × 0.1 beside it at x0.
+    fn two_boxes(x0: f64, y0: f64) -> SurfaceWalls<2> {
+        let mut w = tank_with_box();
+        w.add_shape("box2", vec![Vector([x0, y0]), Vector([x0 + 0.2, y0]), Vector([x0 + 0.2, y0 + 0.1]), Vector([x0, y0 + 0.1])], vec![[0, 1], [1, 2], [2, 3], [3, 0]]).unwrap();
+        w
+    }
+
+    /// Two boxes meeting in vacuum without gravity, one sliding past the
+    /// other's face, stay together (an inelastic contact without
+    /// friction): their momentum is kept exactly, each got the other's
+    /// impulse, equal and opposite, their angular momentum about a fixed
+    /// point is kept (the impulses act at one point on both), and they end
+    /// the clearance apart, turning together.
+    #[test]
+    fn two_bodies_that_meet_keep_their_momentum() {
+        let mut w = two_boxes(0.05, 0.5);
+        let one = |x: f64| BodyOptions { reference: Vector([x, 0.55]), ..options(5.0, 0.002) };
+        let mut bodies = vec![SurfaceBody::new(&w, 0, 1.5, one(0.5)).unwrap(), SurfaceBody::new(&w, 1, 0.5, one(0.15)).unwrap()];
+        bodies[0].velocity = Vector([-0.3, 0.0]);
+        bodies[1].velocity = Vector([0.6, 0.02]);
+        let momentum = |b: &[SurfaceBody<2>]| b[0].velocity * 1.5 + b[1].velocity * 0.5;
+        let angular = |b: &[SurfaceBody<2>]| {
+            b.iter().map(|b| {
+                let c = b.centroid + b.displacement;
+                b.mass * (c[0] * b.velocity[1] - c[1] * b.velocity[0]) + spin_times(&b.inertia, &b.spin)[2]
+            }).sum::<f64>()
+        };
+        let (p0, l0) = (momentum(&bodies), angular(&bodies));
+        let dt = 1e-3;
+        let mut met = false;
+        for _ in 0..400 {
+            for b in &bodies {
+                b.place(&mut w, dt);
+            }
+            advance_bodies(&mut bodies, &mut w, &[], &[(Vector::zero(), [0.0; 3]); 2], Vector::zero(), dt, 1.0);
+            met |= bodies[0].contact.norm() > 0.0;
+            assert!((momentum(&bodies) - p0).norm() < 1e-12, "{:?} against {p0:?}", momentum(&bodies));
+            assert!((bodies[0].contact + bodies[1].contact).norm() < 1e-9 * (1.0 + bodies[0].contact.norm()));
+        }
+        assert!(met);
+        assert!((angular(&bodies) - l0).abs() < 2e-3 * l0.abs(), "{} against {l0}", angular(&bodies));
+        assert!((bodies[0].spin[2] - bodies[1].spin[2]).abs() < 1e-6 && bodies[0].spin[2] != 0.0, "{:?} {:?}", bodies[0].spin, bodies[1].spin);
+        let (s0, s1) = (&w.shapes[0], &w.shapes[1]);
+        let gap = s1.vertices.iter().filter_map(|v| s0.nearest(&s1.to_space(v))).map(|f| f.d).fold(f64::INFINITY, f64::min);
+        assert!((0.002 - 1e-9..0.002 * (1.0 + CONTACT_SLOP)).contains(&gap), "gap {gap}");
+    }
+
+    /// A box dropped onto another resting on the floor comes to rest on it
+    /// at the clearance, level, the lower box's contact carrying both
+    /// weights: the floor pushes it up by (m1 + m2) g, the upper box down
+    /// by m2 g.
+    #[test]
+    fn a_body_rests_on_another() {
+        let mut w = two_boxes(0.45, 0.8);
+        let g = Vector([0.0, -9.81]);
+        let opt = |y: f64| BodyOptions { reference: Vector([0.5, y]), ..options(0.0, 0.002) };
+        let mut bodies = vec![SurfaceBody::new(&w, 0, 1.5, opt(0.55)).unwrap(), SurfaceBody::new(&w, 1, 0.9, BodyOptions { reference: Vector([0.55, 0.85]), ..opt(0.85) }).unwrap()];
+        let dt = 1e-4;
+        for _ in 0..30_000 {
+            for b in &bodies {
+                b.place(&mut w, dt);
+            }
+            advance_bodies(&mut bodies, &mut w, &[0, 1, 2], &[(Vector::zero(), [0.0; 3]); 2], g, dt, 1.0);
+        }
+        let (low, high) = (&bodies[0], &bodies[1]);
+        assert!((low.position()[1] - (0.05 + 0.002)).abs() < 1e-4, "{:?}", low.position());
+        assert!((high.position()[1] - (0.1 + 0.002 + 0.002 + 0.05)).abs() < 2e-4, "{:?}", high.position());
+        assert!(angle(&high.orientation).abs() < 1e-3 && high.velocity.norm() < 1e-3, "{} {:?}", angle(&high.orientation), high.velocity);
+        assert!((low.contact[1] - 1.5 * 9.81).abs() < 0.05 * 1.5 * 9.81, "the floor's push less the upper box's: {:?}", low.contact);
+        assert!((high.contact[1] - 0.9 * 9.81).abs() < 0.05 * 0.9 * 9.81, "{:?}", high.contact);
+    }
+
+    /// A body dropped onto a wall shape that is no body (an obstacle, a
+    /// beach) comes to rest on it at the clearance.
+    #[test]
+    fn a_body_rests_on_a_static_shape() {
+        let mut w = two_boxes(0.45, 0.8);
+        let g = Vector([0.0, -9.81]);
+        let mut bodies = vec![SurfaceBody::new(&w, 1, 0.9, BodyOptions { reference: Vector([0.55, 0.85]), ..options(0.0, 0.002) }).unwrap()];
+        let dt = 1e-4;
+        for _ in 0..10_000 {
+            bodies[0].place(&mut w, dt);
+            advance_bodies(&mut bodies, &mut w, &[0, 1, 2], &[(Vector::zero(), [0.0; 3])], g, dt, 1.0);
+        }
+        let b = &bodies[0];
+        assert!((b.position()[1] - (0.6 + 0.002 + 0.05)).abs() < 2e-4 && b.velocity.norm() < 1e-3, "{:?} {:?}", b.position(), b.velocity);
+        assert!((b.contact[1] - 0.9 * 9.81).abs() < 0.05 * 0.9 * 9.81, "{:?}", b.contact);
     }
 
     /// A box dropped tilted onto the floor in vacuum lands on a corner,

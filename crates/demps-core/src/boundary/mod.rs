@@ -21,7 +21,7 @@ pub mod force;
 pub mod wall;
 pub mod weights;
 
-pub use body::{BodyOptions, SurfaceBody};
+pub use body::{advance_bodies, BodyOptions, SurfaceBody};
 pub use facets::FacetWall;
 pub use force::{wall_forces, WallForceInput, WallForces};
 pub use wall::{Junction, Plane, SurfaceWalls};

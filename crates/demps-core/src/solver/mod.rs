@@ -348,7 +348,8 @@ impl<const D: usize> Simulation<D> {
         let n_planes = w.planes.len();
         let p = &self.particles;
         let input = crate::probes::ProbeInput { pos: &p.pos, kind: &p.kind, pressure: &p.pressure, density: &p.density, gravity: self.params.gravity };
-        for b in &mut self.bodies {
+        let mut loads = Vec::with_capacity(self.bodies.len());
+        for b in &self.bodies {
             let k = n_planes + b.shape;
             let f = &self.wall_force;
             let viscous = f.viscous.get(k).copied().unwrap_or_default();
@@ -358,8 +359,9 @@ impl<const D: usize> Simulation<D> {
             // a moving body makes uneven (docs/physics.md §18.12)
             let (pressure, moment) = b.pressure_integral(&w.shapes[b.shape], &input, 2.0 * self.params.l0);
             let torque = std::array::from_fn(|a| moment[a] + viscous_moment[a]);
-            b.advance(w, &fixed, pressure + viscous, torque, self.params.gravity, dt, self.time + dt);
+            loads.push((pressure + viscous, torque));
         }
+        crate::boundary::advance_bodies(&mut self.bodies, w, &fixed, &loads, self.params.gravity, dt, self.time + dt);
     }
 
     /// The solid model of the run.
