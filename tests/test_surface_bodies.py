@@ -159,7 +159,7 @@ def test_wus_blocks_as_surface_bodies_for_validate_solids():
     ((shape, mass, _, _, reference, release, turns, _),) = surface_bodies(case)
     w, h = setup.block
     assert mass == pytest.approx(solids.FLOATING_DENSITY * w * h) and release == solids.SURFACE_RELEASE
-    assert turns
+    assert not turns  # Wu's blocks translate (solids._as_surface_body)
     lo = particles.blocks[-1].min  # the block of particles it stands for
     assert reference == pytest.approx((lo[0] + w / 2, lo[1] + h / 2), abs=1e-12)
     assert "surface body" in solids.summary(solids.SolidResult(setup))

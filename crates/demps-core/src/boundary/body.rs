@@ -238,8 +238,15 @@ impl<const D: usize> SurfaceBody<D> {
     /// After the contacts: the contacts' force and torque (what the body's
     /// own motion needs beyond the water's force, its weight and the
     /// water's torque; for a body that does not turn, the guide's torque)
-    /// and the step's accelerations, from the velocity and spin `before`.
-    fn finish(&mut self, before: (Vector<D>, Spin), touched: bool, g: Vector<D>, dt: f64) {
+    /// from the velocity and spin `before`, and the accelerations the
+    /// walls' mirrors take. Those leave the contacts' stop out: a stop is a
+    /// change of velocity within the step, and over a short step (one that
+    /// lands on an output time) it read as an acceleration of 10⁴ m/s²,
+    /// whose mirror pressure threw a resting block out of the water. A
+    /// touching body's mirrors take the free update's acceleration less
+    /// its part into each obstacle it touches (`normals`: zero for a body
+    /// resting on the floor) and the free update's spin rate.
+    fn finish(&mut self, before: (Vector<D>, Spin), touched: bool, normals: &[Vector<D>], g: Vector<D>, dt: f64) {
         let (v_old, w_old) = before;
         let m = self.mass;
         self.contact = if touched { (self.velocity - v_old) * (m / dt) - self.force - g * m } else { Vector::zero() };
@@ -252,8 +259,20 @@ impl<const D: usize> SurfaceBody<D> {
         } else {
             [0.0; 3]
         };
-        self.acceleration = (self.velocity - v_old) * (1.0 / dt);
-        self.spin_rate = rate;
+        if touched {
+            let mut a = self.free_acceleration;
+            for n in normals {
+                let into = a.dot(n);
+                if into < 0.0 {
+                    a -= *n * into;
+                }
+            }
+            self.acceleration = a;
+            self.spin_rate = if self.rotates { self.free_spin_rate } else { [0.0; 3] };
+        } else {
+            self.acceleration = (self.velocity - v_old) * (1.0 / dt);
+            self.spin_rate = rate;
+        }
     }
 
     /// The inverse mass and inertia a contact sees (zero: it does not move).
@@ -448,9 +467,16 @@ pub fn advance_bodies<const D: usize>(bodies: &mut [SurfaceBody<D>], walls: &mut
             }
         }
     }
+    let mut normals: Vec<Vec<Vector<D>>> = vec![Vec::new(); bodies.len()];
+    for c in &contacts {
+        normals[c.a].push(c.n);
+        if let Some(o) = c.b {
+            normals[o].push(c.n * -1.0);
+        }
+    }
     for (k, b) in bodies.iter_mut().enumerate() {
         if free[k] {
-            b.finish(before[k], touched[k], g, dt);
+            b.finish(before[k], touched[k], &normals[k], g, dt);
             b.stand(walls);
         }
     }
@@ -752,6 +778,13 @@ mod tests {
             }
             assert!((b.position()[1] - 0.05 - 0.002).abs() < 1e-12, "{:?}", b.position());
             assert!(b.velocity[1].abs() < 1e-9 && (b.contact[1] - 1.5 * 9.81).abs() < 1e-6 * 9.81, "{:?} {:?}", b.velocity, b.contact);
+            // resting, its mirrors see it still, even over a step of 1e-7 s
+            b.advance(&mut w, &[0, 1, 2], Vector::zero(), [0.0; 3], g, 1e-7, 1.0);
+            assert!(b.acceleration.norm() < 1e-9, "{:?}", b.acceleration);
+            // hitting the floor at 1 m/s within such a step, they do not see the stop
+            b.velocity = Vector([0.0, -1.0]);
+            b.advance(&mut w, &[0, 1, 2], Vector::zero(), [0.0; 3], g, 1e-7, 1.0);
+            assert!(b.velocity[1].abs() < 1e-9 && b.acceleration.norm() < 1e-9, "{:?} {:?}", b.velocity, b.acceleration);
             assert_eq!(w.shapes[0].offset, b.displacement);
         }
         assert!(SurfaceBody::new(&tank_with_box(), 1, 1.0, options(0.0, 0.0)).is_err());
