@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from demps import open_simulation
+from demps import shapes as S
 from demps.case import load_case
 
 pytest.importorskip("demps._core")
@@ -77,27 +78,10 @@ def _box(cx: float, cy: float, w: float, h: float, angle: float) -> np.ndarray:
     return corners @ np.array([[c, s], [-s, c]]) + [cx, cy]
 
 
-def _below(poly: np.ndarray, level: float) -> np.ndarray:
-    """The part of a convex polygon at or below y = level (one clip of
-    Sutherland and Hodgman)."""
-    out = []
-    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
-        ina, inb = a[1] <= level, b[1] <= level
-        if ina:
-            out.append(a)
-        if ina != inb:
-            t = (level - a[1]) / (b[1] - a[1])
-            out.append(a + t * (b - a))
-    return np.array(out)
-
-
-def _area_centroid(poly: np.ndarray) -> tuple[float, np.ndarray]:
-    x, y = poly[:, 0], poly[:, 1]
-    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
-    area = cross.sum() / 2
-    cx = ((x + np.roll(x, -1)) * cross).sum() / (6 * area)
-    cy = ((y + np.roll(y, -1)) * cross).sum() / (6 * area)
-    return area, np.array([cx, cy])
+def _submerged(poly: np.ndarray, level: float) -> tuple[float, np.ndarray]:
+    """Area and centroid of the part of a convex polygon at or below y = level."""
+    part = S.Polygon(tuple(map(tuple, S.Polygon(tuple(map(tuple, poly))).below(level))))
+    return float(part.volume()), part.centroid()
 
 
 def test_the_water_turns_a_held_tilted_box_by_the_buoyancy_moment(tmp_path):
@@ -121,7 +105,7 @@ def test_the_water_turns_a_held_tilted_box_by_the_buoyancy_moment(tmp_path):
         if sim.time >= 0.3:
             loads.append(np.asarray(sim.core.surface_body_loads())[0])
     fy, torque = np.mean([r[1] for r in loads]), np.mean([r[-1] for r in loads])
-    area, centroid = _area_centroid(_below(_box(0.2, level, w, h, angle), level))
+    area, centroid = _submerged(_box(0.2, level, w, h, angle), level)
     buoyancy = RHO * G * area
     exact = (centroid[0] - 0.2) * buoyancy
     assert exact < 0  # the deeper corner is to the right: the water turns it back, clockwise

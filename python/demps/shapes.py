@@ -263,8 +263,9 @@ class Polygon(Region):
         v = np.asarray(self.vertices)
         return v.min(axis=0), v.max(axis=0)
 
-    def cut_volume(self, level):
-        """The polygon clipped to y <= level (Sutherland-Hodgman, one edge)."""
+    def below(self, level) -> np.ndarray:
+        """The vertices of the polygon clipped to y <= level
+        (Sutherland-Hodgman, one edge; a convex polygon stays one piece)."""
         v = np.asarray(self.vertices, dtype=np.float64)
         out = []
         for k in range(len(v)):
@@ -275,7 +276,12 @@ class Polygon(Region):
             if pin != qin:
                 s = (level - p[1]) / (q[1] - p[1])
                 out.append(p + s * (q - p))
-        return abs(_shoelace(np.asarray(out))) if len(out) >= 3 else 0.0
+        return np.asarray(out).reshape(-1, 2)
+
+    def cut_volume(self, level):
+        """The area of the polygon at or below y = level."""
+        out = self.below(level)
+        return abs(_shoelace(out)) if len(out) >= 3 else 0.0
 
 
 class MeshError(ValueError):
