@@ -52,22 +52,11 @@ use crate::vector::Vector;
 #[derive(Clone, Debug, PartialEq)]
 pub struct SurfaceBody<const D: usize> {
     pub shape: usize,
-    /// Mass [kg; kg/m in 2D], the artificial added mass m* and the factor
-    /// k of the artificial added inertia I* = k I (module docs).
+    /// Mass [kg; kg/m in 2D].
     pub mass: f64,
-    pub added_mass: f64,
-    pub added_inertia: f64,
-    /// The gap kept between its vertices and a static plane of the tank [m].
-    pub clearance: f64,
-    /// A point of the body as built, what its position is reported by.
-    pub reference: Vector<D>,
-    /// Held at rest until this time [s]: a run starts with no pressure
-    /// (the PPE builds it over its first steps), and a body of surface
-    /// walls, unlike one of particles, is not in the PPE that builds it.
-    pub release: f64,
-    /// It turns under the water's torque (false: it only translates, as if
-    /// guided, its torque taken by the guide).
-    pub rotates: bool,
+    /// Its artificial added mass and inertia, clearance, reference point,
+    /// release time and freedom to turn ([`BodyOptions`]).
+    pub options: BodyOptions<D>,
     /// The centroid of the solid its facets close, as built (the point it
     /// turns about), and its inertia about it in the frame it was built in
     /// (3×3; 2D: I_zz) [kg m²; kg m²/m in 2D].
@@ -102,11 +91,20 @@ pub struct SurfaceBody<const D: usize> {
 /// Per-body settings of [`SurfaceBody::new`] beyond its shape and mass.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BodyOptions<const D: usize> {
+    /// The artificial added mass m* [kg; kg/m in 2D] and the factor k of
+    /// the artificial added inertia I* = k I (module docs).
     pub added_mass: f64,
     pub added_inertia: f64,
+    /// The gap kept between its vertices and what it touches [m].
     pub clearance: f64,
+    /// A point of the body as built, what its position is reported by.
     pub reference: Vector<D>,
+    /// Held at rest until this time [s]: a run starts with no pressure
+    /// (the PPE builds it over its first steps), and a body of surface
+    /// walls, unlike one of particles, is not in the PPE that builds it.
     pub release: f64,
+    /// It turns under the water's torque (false: it only translates, as if
+    /// guided, its torque taken by the guide).
     pub rotates: bool,
 }
 
@@ -146,12 +144,7 @@ impl<const D: usize> SurfaceBody<D> {
         Ok(SurfaceBody {
             shape,
             mass,
-            added_mass: o.added_mass,
-            added_inertia: o.added_inertia,
-            clearance: o.clearance,
-            reference: o.reference,
-            release: o.release,
-            rotates: o.rotates,
+            options: o,
             centroid,
             inertia,
             displacement: z,
@@ -205,10 +198,10 @@ impl<const D: usize> SurfaceBody<D> {
     /// body's velocity, spin, displacement and orientation where it would
     /// end. Returns false for a body still held (it stays at rest).
     fn free_step(&mut self, force: Vector<D>, torque: Spin, g: Vector<D>, dt: f64, time: f64) -> bool {
-        let (m, ms) = (self.mass, self.added_mass);
+        let (m, ms) = (self.mass, self.options.added_mass);
         self.force = force;
         self.torque = torque;
-        if time <= self.release {
+        if time <= self.options.release {
             self.contact = -(force + g * m);
             self.contact_torque = torque.map(|t| -t);
             return false;
@@ -217,9 +210,9 @@ impl<const D: usize> SurfaceBody<D> {
         let v = v_old + (force + g * m + self.free_acceleration * ms) * (dt / (m + ms));
         self.free_acceleration = (v - v_old) * (1.0 / dt);
         let mut w = w_old;
-        if self.rotates {
+        if self.options.rotates {
             let i = self.orientation.rotate_tensor(&self.inertia);
-            let ratio = self.added_inertia;
+            let ratio = self.options.added_inertia;
             let iw = spin_times(&i, &w_old);
             let gyro = if D == 3 { cross(&w_old, &iw) } else { [0.0; 3] };
             let ia = spin_times(&i, &self.free_spin_rate);
@@ -251,7 +244,7 @@ impl<const D: usize> SurfaceBody<D> {
         let m = self.mass;
         self.contact = if touched { (self.velocity - v_old) * (m / dt) - self.force - g * m } else { Vector::zero() };
         let rate: Spin = std::array::from_fn(|a| (self.spin[a] - w_old[a]) / dt);
-        self.contact_torque = if !self.rotates {
+        self.contact_torque = if !self.options.rotates {
             self.torque.map(|t| -t)
         } else if touched {
             let dl = spin_times(&self.orientation.rotate_tensor(&self.inertia), &rate);
@@ -268,7 +261,7 @@ impl<const D: usize> SurfaceBody<D> {
                 }
             }
             self.acceleration = a;
-            self.spin_rate = if self.rotates { self.free_spin_rate } else { [0.0; 3] };
+            self.spin_rate = if self.options.rotates { self.free_spin_rate } else { [0.0; 3] };
         } else {
             self.acceleration = (self.velocity - v_old) * (1.0 / dt);
             self.spin_rate = rate;
@@ -277,7 +270,7 @@ impl<const D: usize> SurfaceBody<D> {
 
     /// The inverse mass and inertia a contact sees (zero: it does not move).
     fn mobility(&self) -> (f64, Option<[[f64; 3]; 3]>) {
-        (1.0 / self.mass, self.rotates.then(|| self.orientation.rotate_tensor(&self.inertia)))
+        (1.0 / self.mass, self.options.rotates.then(|| self.orientation.rotate_tensor(&self.inertia)))
     }
 
     /// The pressure force and torque (about the centroid) on the body as
@@ -307,9 +300,9 @@ impl<const D: usize> SurfaceBody<D> {
     /// Where its reference point is now.
     pub fn position(&self) -> Vector<D> {
         if self.orientation == Orientation::IDENTITY {
-            return self.reference + self.displacement;
+            return self.options.reference + self.displacement;
         }
-        self.centroid + self.displacement + self.orientation.rotate(&(self.reference - self.centroid))
+        self.centroid + self.displacement + self.orientation.rotate(&(self.options.reference - self.centroid))
     }
 }
 
@@ -365,9 +358,9 @@ pub fn advance_bodies<const D: usize>(bodies: &mut [SurfaceBody<D>], walls: &mut
         for &p in static_planes {
             let pl = walls.planes[p];
             let lowest = walls.shapes[b.shape].vertices.iter().map(|v| pl.distance(&(b.centroid + b.displacement + b.orientation.rotate(&(*v - b.centroid))))).fold(f64::INFINITY, f64::min);
-            if lowest < b.clearance {
+            if lowest < b.options.clearance {
                 touched[k] = true;
-                b.displacement += pl.normal * (b.clearance - lowest);
+                b.displacement += pl.normal * (b.options.clearance - lowest);
             }
         }
         b.stand(walls);
@@ -378,7 +371,7 @@ pub fn advance_bodies<const D: usize>(bodies: &mut [SurfaceBody<D>], walls: &mut
             if !free[a] || other == Some(a) || other.is_some_and(|o| o < a && free[o]) {
                 continue; // a pair of free bodies is met once, from its first
             }
-            let (sa, gap) = (bodies[a].shape, bodies[a].clearance);
+            let (sa, gap) = (bodies[a].shape, bodies[a].options.clearance);
             // the deepest overlap: a's vertices in s (pushes a along n), s's in a (against n)
             let mut deepest: Option<(f64, Vector<D>)> = None;
             let mut keep = |d: f64, n: Vector<D>| {
@@ -410,7 +403,7 @@ pub fn advance_bodies<const D: usize>(bodies: &mut [SurfaceBody<D>], walls: &mut
             continue;
         }
         let b = &bodies[a];
-        let (reach, centre) = (b.clearance * (1.0 + CONTACT_SLOP) + 1e-12, b.centroid + b.displacement);
+        let (reach, centre) = (b.options.clearance * (1.0 + CONTACT_SLOP) + 1e-12, b.centroid + b.displacement);
         let sa = &walls.shapes[b.shape];
         for &p in static_planes {
             let pl = walls.planes[p];
