@@ -66,8 +66,9 @@ def _case(tmp_path: Path, body: str = BODY) -> Path:
 
 def test_a_surface_body_is_held_until_its_release_then_the_water_moves_it(tmp_path):
     case = load_case(_case(tmp_path))
-    assert case.shapes[1].body == {"density": 800.0, "added_mass": 10.0, "clearance": 0.5,
-                                   "release": 0.03, "rotation": True, "added_inertia": 1.0}
+    assert case.shapes[1].body == {"density": 800.0, "added_mass": 10.0, "clearance": 1.0,
+                                   "release": 0.03, "rotation": True, "added_inertia": 1.0,
+                                   "friction": 0.0}
     sim = open_simulation(case)
     assert not sim.warnings()
     at_once = open_simulation(load_case(_case(tmp_path, "body_density = 800.0")))
@@ -156,10 +157,10 @@ def test_wus_blocks_as_surface_bodies_for_validate_solids():
     particles, _ = solids.floating_case(0.004, gap=1)
     assert setup.body == "surface" and case.framework == "fluid" and case.tank.surface_walls
     assert case.time.end == pytest.approx(particles.time.end + solids.SURFACE_RELEASE)
-    ((shape, mass, _, _, reference, release, turns, _),) = surface_bodies(case)
+    ((shape, mass, _, clearance, reference, release, turns, _, friction),) = surface_bodies(case)
     w, h = setup.block
     assert mass == pytest.approx(solids.FLOATING_DENSITY * w * h) and release == solids.SURFACE_RELEASE
-    assert not turns  # Wu's blocks translate (solids._as_surface_body)
+    assert turns and clearance == pytest.approx(0.004) and friction == 0.0  # the defaults
     lo = particles.blocks[-1].min  # the block of particles it stands for
     assert reference == pytest.approx((lo[0] + w / 2, lo[1] + h / 2), abs=1e-12)
     assert "surface body" in solids.summary(solids.SolidResult(setup))

@@ -765,6 +765,9 @@ _SHAPE_NEEDS = {"box": ("center", "size"), "disk": ("center", "diameter"),
                 "sphere": ("center", "diameter"), "cylinder": ("center", "diameter", "length"),
                 "polygon": ("vertices",), "mesh": ("file",), "tank": (),
                 "plane": ("point", "normal")}
+#: The keys of a free surface body beyond its body_density (docs/physics.md §18.12).
+FREE_BODY_KEYS = ("body_added_mass", "body_clearance", "body_release", "body_rotation",
+                  "body_added_inertia", "body_friction")
 _SHAPE_DIM = {"disk": 2, "polygon": 2, "sphere": 3, "cylinder": 3, "mesh": 3}
 #: The constants of each non-Newtonian law (materials.<name>.rheology).
 _RHEOLOGY_KEYS = {"bingham": ("yield_stress", "plastic_viscosity", "regularisation"),
@@ -1154,10 +1157,10 @@ class _Loader:
                                      "water, not by a prescribed motion")
                 body = {"density": v["body_density"], "added_mass": v["body_added_mass"],
                         "clearance": v["body_clearance"], "release": v["body_release"],
-                        "rotation": v["body_rotation"], "added_inertia": v["body_added_inertia"]}
+                        "rotation": v["body_rotation"], "added_inertia": v["body_added_inertia"],
+                        "friction": v["body_friction"]}
             else:
-                for k in ("body_added_mass", "body_clearance", "body_release", "body_rotation",
-                          "body_added_inertia"):
+                for k in FREE_BODY_KEYS:
                     if k in b:
                         raise self.error(f"{key}.{k}", b[k], "applies to a free body only "
                                          "(body_density set)")
@@ -1207,8 +1210,7 @@ class _Loader:
             if self.dim == 2 and "spin" in keys:
                 keys["spin"] = keys["spin"][0]  # a 2D spin is a number
             if body is None:  # a free body's keys, defaults included, only on a free body
-                for k in ("body_added_mass", "body_clearance", "body_release", "body_rotation",
-                          "body_added_inertia"):
+                for k in FREE_BODY_KEYS:
                     keys.pop(k, None)
             surface = self.surface_wall(key, kind, v, region, tank, l0)
             if motion is not None and "motion_file" in motion:

@@ -695,11 +695,15 @@ PARAMS: list[Param] = [
               "of surface walls, unlike one of particles, is not part of that PPE, so "
               "released at once it sinks until the water's pressure is there (0.3 s settles "
               "still water; count the body's time from its release)."),
-    Param("geometry.shape", "body_clearance", "float", "l0", 0.5, range=NON_NEGATIVE,
+    Param("geometry.shape", "body_clearance", "float", "l0", 1.0, range=NON_NEGATIVE,
           doc="The gap a free surface body's vertices keep from the tank's static planes, "
               "the other wall shapes and the other free bodies (whose vertices keep it from "
               "this one): there the velocity into the obstacle of every vertex that touches "
-              "is taken out by impulses (inelastic contacts without friction)."),
+              "is taken out by impulses (inelastic contacts; friction: body_friction). One "
+              "l0 holds one row of water particles, each l0/2 from both surfaces; a thinner "
+              "gap cannot hold a particle, and one that enters it is squeezed to many times "
+              "the hydrostatic pressure (0.5 l0: a block resting on a slope got 8 to 26 "
+              "times its buoyancy from the water under it)."),
     Param("geometry.shape", "body_rotation", "bool", None, True,
           doc="A free surface body turns under the water's torque (about its centroid, "
               "with the artificial added inertia of body_added_inertia). false: it only translates, as "
@@ -713,6 +717,14 @@ PARAMS: list[Param] = [
               "stays below 2 I* + I. Keep it near the true added inertia: past it the "
               "update's lag damps an oscillation negatively (a floating box's roll with "
               "I* = 20 I kept its amplitude; with 2 I it decayed).",
+          equation="docs/physics.md §18.12"),
+    Param("geometry.shape", "body_friction", "float", None, 0.0, range=NON_NEGATIVE,
+          doc="A free surface body's Coulomb friction coefficient mu in its contacts with the "
+              "tank's static planes, the other wall shapes and the other free bodies (between "
+              "two free bodies the geometric mean of theirs): a tangential impulse stops the "
+              "slip of each touching vertex within |J_t| <= mu J_n. 0: frictionless, the "
+              "bodies slide on the floor with only the water to stop them. A block rests on "
+              "a slope of angle theta when tan(theta) <= mu.",
           equation="docs/physics.md §18.12"),
     Param("geometry.shape", "point", "vector", "m", Derived("required for plane"),
           doc="Plane: a point on it (also the pivot of its rotation)."),

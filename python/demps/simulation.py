@@ -87,7 +87,7 @@ def surface_bodies(case) -> list[tuple[int, float, float, float, tuple[float, ..
     as `add_surface_body` takes them: (index among the core's shapes, mass
     [kg; kg/m in 2D], artificial added mass [kg], clearance [m], reference
     point, release time [s], whether it turns, the factor of its artificial added
-    inertia), in case order. The added mass is counted in masses of the water
+    inertia, its friction coefficient), in case order. The added mass is counted in masses of the water
     the body's volume holds (the first liquid's density)."""
     water = next(m.density for m in case.materials.values() if m.phase == "liquid")
     out, index = [], 0
@@ -100,7 +100,7 @@ def surface_bodies(case) -> list[tuple[int, float, float, float, tuple[float, ..
                         shape.body["added_mass"] * water * volume,
                         shape.body["clearance"] * case.l0, shape.reference,
                         shape.body["release"], shape.body["rotation"],
-                        shape.body["added_inertia"]))
+                        shape.body["added_inertia"], shape.body["friction"]))
         index += 1
     return out
 
@@ -275,10 +275,8 @@ class Simulation(CoreRun):
             sim.set_walls(*surface_walls(case))
             for plane, motion in moving_walls(case):
                 sim.set_wall_motion(plane, motion)
-            for shape, mass, added, clearance, reference, release, turns, inertia in \
-                    surface_bodies(case):
-                sim.add_surface_body(shape, mass, added, clearance, reference, release, turns,
-                                     inertia)
+            for body in surface_bodies(case):
+                sim.add_surface_body(*body)
         out = cls(case, p, sim)
         attach = ATTACH.get(case.framework_spec.attachment)
         if attach is not None:

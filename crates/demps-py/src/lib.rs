@@ -472,19 +472,20 @@ impl Simulation {
     /// is a free body (docs/physics.md §18.12): mass [kg, kg/m in 2D], the
     /// artificial added mass, the clearance it keeps from the static
     /// planes [m], the point it is reported by (its centroid), the time
-    /// it is held at rest until [s], whether it turns and the factor of its
-    /// artificial added inertia (in its own inertia). After
+    /// it is held at rest until [s], whether it turns, the factor of its
+    /// artificial added inertia (in its own inertia) and the Coulomb
+    /// friction coefficient of its contacts. After
     /// `set_walls`, before the first step; returns its index among the
     /// surface bodies.
-    #[pyo3(signature = (shape, mass, added_mass, clearance, reference, release, rotates=true, added_inertia=1.0))]
+    #[pyo3(signature = (shape, mass, added_mass, clearance, reference, release, rotates=true, added_inertia=1.0, friction=0.0))]
     #[allow(clippy::too_many_arguments)]
-    fn add_surface_body(&mut self, shape: usize, mass: f64, added_mass: f64, clearance: f64, reference: Vec<f64>, release: f64, rotates: bool, added_inertia: f64) -> PyResult<usize> {
+    fn add_surface_body(&mut self, shape: usize, mass: f64, added_mass: f64, clearance: f64, reference: Vec<f64>, release: f64, rotates: bool, added_inertia: f64, friction: f64) -> PyResult<usize> {
         on_dim!(&mut self.inner, s => {
             if reference.len() != s.particles.pos.first().map_or(reference.len(), |x| x.0.len()) {
                 return Err(PyValueError::new_err(format!("surface_body.reference: {} components", reference.len())));
             }
             let r = Vector::from_slice(&reference);
-            let options = demps_core::boundary::BodyOptions { added_mass, added_inertia, clearance, reference: r, release, rotates };
+            let options = demps_core::boundary::BodyOptions { added_mass, added_inertia, clearance, reference: r, release, rotates, friction };
             s.add_surface_body(shape, mass, options).map_err(|e| PyValueError::new_err(e.to_string()))
         })
     }

@@ -112,8 +112,8 @@ SURFACE_RELEASE = 0.3
 def _as_surface_body(d: dict, lo: list[float], hi: list[float], depth: float) -> dict:
     """The case dict `d` with its block [lo, hi] a free body of surface
     walls in a tank of surface walls, full of water to `depth` around it,
-    held for SURFACE_RELEASE s (the end moved on by as much), translating
-    only (`body_rotation = false`)."""
+    held for SURFACE_RELEASE s (the end moved on by as much), free to turn
+    and keeping the default clearance (one l0) from the floor."""
     solid = d["materials"].pop("block")
     d["case"]["framework"] = "fluid"
     d["time"]["end"] += SURFACE_RELEASE
@@ -124,14 +124,7 @@ def _as_surface_body(d: dict, lo: list[float], hi: list[float], depth: float) ->
                      "shape": [{"type": "box", "wall": True, "walls": "surface",
                                 "center": [0.5 * (a + b) for a, b in zip(lo, hi)],
                                 "size": [b - a for a, b in zip(lo, hi)],
-                                "body_density": solid["density"], "body_release": SURFACE_RELEASE,
-                                # translating, as the blocks of particles are
-                                # measured: turning, the falling block (tipped
-                                # 12 degrees by the pressure noise on its way
-                                # down) lands on a corner, rocks, and water
-                                # trapped under it throws it out of the water
-                                # (docs/physics.md §18.12)
-                                "body_rotation": False}]}
+                                "body_density": solid["density"], "body_release": SURFACE_RELEASE}]}
     return d
 
 

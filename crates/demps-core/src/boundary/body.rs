@@ -106,6 +106,9 @@ pub struct BodyOptions<const D: usize> {
     /// It turns under the water's torque (false: it only translates, as if
     /// guided, its torque taken by the guide).
     pub rotates: bool,
+    /// Coulomb friction coefficient μ of its contacts (0: frictionless);
+    /// between two free bodies the geometric mean of theirs.
+    pub friction: f64,
 }
 
 impl<const D: usize> SurfaceBody<D> {
@@ -129,6 +132,9 @@ impl<const D: usize> SurfaceBody<D> {
         }
         if !(o.release >= 0.0 && o.release.is_finite()) {
             return input_err("surface_body.release", format!("{}: must be >= 0", o.release));
+        }
+        if !(o.friction >= 0.0 && o.friction.is_finite()) {
+            return input_err("surface_body.friction", format!("{}: must be >= 0", o.friction));
         }
         let s = &walls.shapes[shape];
         let (volume, centroid, second) = s.mass_properties();
@@ -238,8 +244,12 @@ impl<const D: usize> SurfaceBody<D> {
     /// whose mirror pressure threw a resting block out of the water. A
     /// touching body's mirrors take the free update's acceleration less
     /// its part into each obstacle it touches (`normals`: zero for a body
-    /// resting on the floor) and the free update's spin rate.
-    fn finish(&mut self, before: (Vector<D>, Spin), touched: bool, normals: &[Vector<D>], g: Vector<D>, dt: f64) {
+    /// resting on the floor) and the free update's spin rate. Friction's
+    /// change of velocity `rubbed` enters them as an acceleration no larger
+    /// than μ times that normal part: a steady slide's deceleration (μ g on
+    /// a floor) and a hold against the slope, not the stop of a slide that
+    /// arrived within the step.
+    fn finish(&mut self, before: (Vector<D>, Spin), touched: bool, normals: &[Vector<D>], rubbed: Vector<D>, g: Vector<D>, dt: f64) {
         let (v_old, w_old) = before;
         let m = self.mass;
         self.contact = if touched { (self.velocity - v_old) * (m / dt) - self.force - g * m } else { Vector::zero() };
@@ -254,13 +264,17 @@ impl<const D: usize> SurfaceBody<D> {
         };
         if touched {
             let mut a = self.free_acceleration;
+            let mut pressed = 0.0;
             for n in normals {
                 let into = a.dot(n);
                 if into < 0.0 {
                     a -= *n * into;
+                    pressed += -into;
                 }
             }
-            self.acceleration = a;
+            let (rub, cap) = (rubbed * (1.0 / dt), self.options.friction * pressed);
+            let size = rub.norm();
+            self.acceleration = if size > cap { a + rub * (cap / size) } else { a + rub };
             self.spin_rate = if self.options.rotates { self.free_spin_rate } else { [0.0; 3] };
         } else {
             self.acceleration = (self.velocity - v_old) * (1.0 / dt);
@@ -317,6 +331,23 @@ struct Contact<const D: usize> {
     rb: Vector<D>,
 }
 
+impl<const D: usize> Contact<D> {
+    /// The velocity of `a`'s point relative to `b`'s.
+    fn relative_velocity(&self, bodies: &[SurfaceBody<D>]) -> Vector<D> {
+        let mut u = bodies[self.a].velocity + spin_cross(&bodies[self.a].spin, &self.ra);
+        if let Some(o) = self.b {
+            u -= bodies[o].velocity + spin_cross(&bodies[o].spin, &self.rb);
+        }
+        u
+    }
+
+    /// The friction coefficient of the pair.
+    fn friction(&self, bodies: &[SurfaceBody<D>]) -> f64 {
+        let mu = bodies[self.a].options.friction;
+        self.b.map_or(mu, |o| (mu * bodies[o].options.friction).sqrt())
+    }
+}
+
 /// Every vertex of shape `s` (where it stands) closer than `reach` to the
 /// surface of shape `t`, or inside it: `each(distance, point, normal out
 /// of t)`.
@@ -340,8 +371,10 @@ fn vertices_near<const D: usize>(s: &FacetWall<D>, t: &FacetWall<D>, reach: f64,
 /// bodies, each by its share of the overlap, in inverse proportion to its
 /// mass), and the velocity into the obstacle of every vertex within
 /// (1 + `CONTACT_SLOP`) of the clearance taken out by impulses there,
-/// found together by projected Gauss–Seidel: inelastic contacts without
-/// friction. The shapes are left where the bodies end. `time` is the
+/// found together by projected Gauss–Seidel: inelastic contacts, each
+/// with Coulomb friction, a tangential impulse that stops the slip of its
+/// point within the cone |J_t| ≤ μ J_n. The shapes are left where the
+/// bodies end. `time` is the
 /// step's end: before its release a body stays at rest, held by a contact
 /// force and torque, and is an obstacle to the others.
 #[allow(clippy::too_many_arguments)]
@@ -424,39 +457,68 @@ pub fn advance_bodies<const D: usize>(bodies: &mut [SurfaceBody<D>], walls: &mut
             vertices_near(t, sa, reach, |_, x, n| contacts.push(Contact { a, b: other, n: n * -1.0, ra: x - centre, rb: far(other, x) }));
         }
     }
+    let mut rubbed = vec![Vector::<D>::zero(); bodies.len()];
     if !contacts.is_empty() {
         let mobility: Vec<(f64, Option<[[f64; 3]; 3]>)> = bodies.iter().map(|b| b.mobility()).collect();
-        let turn = |k: usize, r: &Vector<D>, n: &Vector<D>| mobility[k].1.map_or([0.0; 3], |i| solve_spin::<D>(&i, &moment(r, n)));
-        // per contact: the turns a unit impulse gives each side, and 1/K
-        let prepared: Vec<(Spin, Spin, f64)> = contacts
-            .iter()
-            .map(|c| {
-                let (ta, tb) = (turn(c.a, &c.ra, &c.n), c.b.map_or([0.0; 3], |o| turn(o, &c.rb, &c.n)));
-                let mut k = mobility[c.a].0 + spin_cross(&ta, &c.ra).dot(&c.n);
-                if let Some(o) = c.b {
-                    k += mobility[o].0 + spin_cross(&tb, &c.rb).dot(&c.n);
+        let turn = |k: usize, r: &Vector<D>, j: &Vector<D>| mobility[k].1.map_or([0.0; 3], |i| solve_spin::<D>(&i, &moment(r, j)));
+        // a unit impulse along `dir` at contact c: the turns it gives each
+        // side and the inverse of the pair's effective mass along it
+        let response = |c: &Contact<D>, dir: &Vector<D>| {
+            let (ta, tb) = (turn(c.a, &c.ra, dir), c.b.map_or([0.0; 3], |o| turn(o, &c.rb, dir)));
+            let mut k = mobility[c.a].0 + spin_cross(&ta, &c.ra).dot(dir);
+            if let Some(o) = c.b {
+                k += mobility[o].0 + spin_cross(&tb, &c.rb).dot(dir);
+            }
+            (ta, tb, 1.0 / k)
+        };
+        let prepared: Vec<(Spin, Spin, f64)> = contacts.iter().map(|c| response(c, &c.n)).collect();
+        let mu: Vec<f64> = contacts.iter().map(|c| c.friction(bodies)).collect();
+        // an impulse j at contact c, acting on both sides
+        let apply = |bodies: &mut [SurfaceBody<D>], rubbed: &mut [Vector<D>], c: &Contact<D>, j: Vector<D>, ta: &Spin, tb: &Spin, size: f64, rub: bool| {
+            let ba = &mut bodies[c.a];
+            ba.velocity += j * mobility[c.a].0;
+            spin_add(&mut ba.spin, ta, size);
+            if rub {
+                rubbed[c.a] += j * mobility[c.a].0;
+            }
+            if let Some(o) = c.b {
+                let bo = &mut bodies[o];
+                bo.velocity -= j * mobility[o].0;
+                spin_add(&mut bo.spin, tb, -size);
+                if rub {
+                    rubbed[o] -= j * mobility[o].0;
                 }
-                (ta, tb, 1.0 / k)
-            })
-            .collect();
+            }
+        };
         let mut sum = vec![0.0; contacts.len()];
+        let mut shear = vec![Vector::<D>::zero(); contacts.len()];
         for _ in 0..CONTACT_PASSES {
-            for ((c, (ta, tb, inv_k)), j) in contacts.iter().zip(&prepared).zip(&mut sum) {
-                let mut u = bodies[c.a].velocity + spin_cross(&bodies[c.a].spin, &c.ra);
-                if let Some(o) = c.b {
-                    u -= bodies[o].velocity + spin_cross(&bodies[o].spin, &c.rb);
+            for (k, (c, (ta, tb, inv_k))) in contacts.iter().zip(&prepared).enumerate() {
+                let next = (sum[k] - c.relative_velocity(bodies).dot(&c.n) * inv_k).max(0.0);
+                let dj = next - sum[k];
+                sum[k] = next;
+                apply(bodies, &mut rubbed, c, c.n * dj, ta, tb, dj, false);
+                if mu[k] == 0.0 {
+                    continue;
                 }
-                let next = (*j - u.dot(&c.n) * inv_k).max(0.0);
-                let dj = next - *j;
-                *j = next;
-                let ba = &mut bodies[c.a];
-                ba.velocity += c.n * (dj * mobility[c.a].0);
-                spin_add(&mut ba.spin, ta, dj);
-                if let Some(o) = c.b {
-                    let bo = &mut bodies[o];
-                    bo.velocity -= c.n * (dj * mobility[o].0);
-                    spin_add(&mut bo.spin, tb, -dj);
+                // friction: stop the slip along its direction, within the cone
+                let u = c.relative_velocity(bodies);
+                let slip = u - c.n * u.dot(&c.n);
+                let speed = slip.norm();
+                if speed < 1e-14 {
+                    continue;
                 }
+                let t = slip * (1.0 / speed);
+                let (_, _, inv_kt) = response(c, &t);
+                let mut next = shear[k] - t * (speed * inv_kt);
+                let (size, cap) = (next.norm(), mu[k] * sum[k]);
+                if size > cap {
+                    next = next * (cap / size);
+                }
+                let dj = next - shear[k];
+                shear[k] = next;
+                let (ta, tb) = (turn(c.a, &c.ra, &dj), c.b.map_or([0.0; 3], |o| turn(o, &c.rb, &dj)));
+                apply(bodies, &mut rubbed, c, dj, &ta, &tb, 1.0, true);
             }
         }
     }
@@ -469,7 +531,10 @@ pub fn advance_bodies<const D: usize>(bodies: &mut [SurfaceBody<D>], walls: &mut
     }
     for (k, b) in bodies.iter_mut().enumerate() {
         if free[k] {
-            b.finish(before[k], touched[k], &normals[k], g, dt);
+            // the free step moved it at the velocity before friction, which
+            // would creep a held body down a slope by g sin θ Δt² a step
+            b.displacement += rubbed[k] * dt;
+            b.finish(before[k], touched[k], &normals[k], rubbed[k], g, dt);
             b.stand(walls);
         }
     }
@@ -505,7 +570,7 @@ mod tests {
 
     /// A body of the box that turns, reported at its centroid.
     fn options(added_mass: f64, clearance: f64) -> BodyOptions<2> {
-        BodyOptions { added_mass, added_inertia: added_mass / 1.5, clearance, reference: Vector([0.5, 0.55]), release: 0.0, rotates: true }
+        BodyOptions { added_mass, added_inertia: added_mass / 1.5, clearance, reference: Vector([0.5, 0.55]), release: 0.0, rotates: true, friction: 0.0 }
     }
 
     fn turned_z(angle: f64) -> Orientation {
@@ -618,7 +683,7 @@ mod tests {
         let v: Vec<Vector<3>> = (0..8).map(|k| Vector([0.3 + (k & 1) as f64 * a, 0.3 + ((k >> 1) & 1) as f64 * b, 0.3 + ((k >> 2) & 1) as f64 * c])).collect();
         let f = vec![[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]];
         w.add_shape("brick", v, f).unwrap();
-        let mut body = SurfaceBody::new(&w, 0, 1.0, BodyOptions { added_mass: 2.0, added_inertia: 2.0, clearance: 0.0, reference: Vector([0.45, 0.4, 0.35]), release: 0.0, rotates: true }).unwrap();
+        let mut body = SurfaceBody::new(&w, 0, 1.0, BodyOptions { added_mass: 2.0, added_inertia: 2.0, clearance: 0.0, reference: Vector([0.45, 0.4, 0.35]), release: 0.0, rotates: true, friction: 0.0 }).unwrap();
         body.spin = [1.0, 0.5, 2.0];
         let l = |b: &SurfaceBody<3>| spin_times(&b.orientation.rotate_tensor(&b.inertia), &b.spin);
         let (l0v, dt) = (l(&body), 1e-4);
@@ -641,14 +706,20 @@ mod tests {
 
     /// Two boxes meeting in vacuum without gravity, one sliding past the
     /// other's face, stay together (an inelastic contact without
-    /// friction): their momentum is kept exactly, each got the other's
-    /// impulse, equal and opposite, their angular momentum about a fixed
-    /// point is kept (the impulses act at one point on both), and they end
-    /// the clearance apart, turning together.
+    /// friction, and with): their momentum is kept exactly, each got the
+    /// other's impulse, equal and opposite, their angular momentum about a
+    /// fixed point is kept (the impulses act at one point on both), and
+    /// they end the clearance apart, turning together.
     #[test]
     fn two_bodies_that_meet_keep_their_momentum() {
+        for friction in [0.0, 0.5] {
+            two_bodies_meet(friction);
+        }
+    }
+
+    fn two_bodies_meet(friction: f64) {
         let mut w = two_boxes(0.05, 0.5);
-        let one = |x: f64| BodyOptions { reference: Vector([x, 0.55]), ..options(5.0, 0.002) };
+        let one = |x: f64| BodyOptions { reference: Vector([x, 0.55]), friction, ..options(5.0, 0.002) };
         let mut bodies = vec![SurfaceBody::new(&w, 0, 1.5, one(0.5)).unwrap(), SurfaceBody::new(&w, 1, 0.5, one(0.15)).unwrap()];
         bodies[0].velocity = Vector([-0.3, 0.0]);
         bodies[1].velocity = Vector([0.6, 0.02]);
@@ -782,6 +853,80 @@ mod tests {
         }
         assert!(SurfaceBody::new(&tank_with_box(), 1, 1.0, options(0.0, 0.0)).is_err());
         assert!(SurfaceBody::new(&tank_with_box(), 0, 0.0, options(0.0, 0.0)).is_err() && SurfaceBody::new(&tank_with_box(), 0, 1.0, BodyOptions { release: -1.0, ..options(0.0, 0.0) }).is_err());
+    }
+
+    /// A box sliding on the floor in vacuum, with Coulomb friction μ:
+    /// it decelerates at μ g (its mirrors see that, not the stop), stops
+    /// after v0²/(2 μ g) and stays; whether it turns or not (a 2:1 box
+    /// does not tip at μ = 0.3: μ h < b).
+    #[test]
+    fn a_box_sliding_on_the_floor_stops_after_v0_squared_over_2_mu_g() {
+        let (g, mu, v0, dt) = (9.81, 0.3, 0.5, 1e-4);
+        for rotates in [false, true] {
+            let mut w = tank_with_box();
+            let mut b = SurfaceBody::new(&w, 0, 1.5, BodyOptions { rotates, friction: mu, ..options(0.0, 0.002) }).unwrap();
+            b.displacement = Vector([0.0, -0.498]); // resting on the floor
+            b.velocity = Vector([v0, 0.0]);
+            let x0 = b.position()[0];
+            let mut steps = 0;
+            while b.velocity[0] > 1e-12 {
+                assert!(steps < 100_000, "rotates {rotates}: still sliding at {:?}", b.velocity);
+                b.place(&mut w, dt);
+                b.advance(&mut w, &[0, 1, 2], Vector::zero(), [0.0; 3], Vector([0.0, -g]), dt, 1.0);
+                steps += 1;
+                if steps == 100 {
+                    assert!((b.acceleration[0] + mu * g).abs() < 1e-9 && b.acceleration[1].abs() < 1e-9, "sliding: {:?}", b.acceleration);
+                    assert!((b.contact[0] + mu * g * 1.5).abs() < 1e-6 && (b.contact[1] - 1.5 * g).abs() < 1e-6, "{:?}", b.contact);
+                }
+            }
+            let run = v0 * v0 / (2.0 * mu * g);
+            assert!((b.position()[0] - x0 - run).abs() < v0 * dt, "rotates {rotates}: slid {} against {run}", b.position()[0] - x0);
+            let x1 = b.position();
+            for _ in 0..2000 {
+                b.place(&mut w, dt);
+                b.advance(&mut w, &[0, 1, 2], Vector::zero(), [0.0; 3], Vector([0.0, -g]), dt, 1.0);
+            }
+            assert!((b.position() - x1).norm() < 1e-12 && b.velocity.norm() < 1e-12 && b.acceleration.norm() < 1e-9, "at rest: {:?} {:?}", b.position() - x1, b.acceleration);
+            assert!(angle(&b.orientation).abs() < 1e-9, "it does not tip: {}", angle(&b.orientation));
+        }
+    }
+
+    /// A box dropped onto a slope of 20° in vacuum lands on its face and
+    /// stays there for μ = 0.5 > tan 20° (its mirrors see it still); for
+    /// μ = 0.2 it slides down at g (sin θ − μ cos θ).
+    #[test]
+    fn a_box_holds_on_a_slope_steeper_than_its_friction_and_slides_on_one_less_steep() {
+        let (theta, g, dt) = (20f64.to_radians(), 9.81, 1e-4);
+        let (s, c) = theta.sin_cos();
+        let lap = crate::mps::stencil::LaplacianWeights { form: crate::scheme::Laplacian::Standard, re: 3.1 * 0.01, coeff: 1.0 };
+        for mu in [0.5, 0.2] {
+            let mut w = SurfaceWalls::new(&[Vector([0.0, 0.0])], &[Vector([-s, c])], WallTables::compute::<2>(0.01, 0.021, &lap)).unwrap();
+            w.add_shape("box", vec![Vector([0.4, 0.5]), Vector([0.6, 0.5]), Vector([0.6, 0.6]), Vector([0.4, 0.6])], vec![[0, 1], [1, 2], [2, 3], [3, 0]]).unwrap();
+            let mut b = SurfaceBody::new(&w, 0, 1.5, BodyOptions { rotates: true, friction: mu, ..options(0.0, 0.002) }).unwrap();
+            b.orientation = turned_z(theta);
+            let step = |b: &mut SurfaceBody<2>, w: &mut SurfaceWalls<2>| {
+                b.place(w, dt);
+                b.advance(w, &[0], Vector::zero(), [0.0; 3], Vector([0.0, -g]), dt, 1.0);
+            };
+            for _ in 0..5000 {
+                step(&mut b, &mut w);
+            }
+            let down = Vector([-c, -s]);
+            let (x0, v0) = (b.position(), b.velocity.dot(&down));
+            for _ in 0..2000 {
+                step(&mut b, &mut w);
+            }
+            assert!((angle(&b.orientation) - theta).abs() < 1e-6, "μ {mu}: on its face: {}", angle(&b.orientation));
+            if mu > theta.tan() {
+                assert!((b.position() - x0).norm() < 1e-12 && b.velocity.norm() < 1e-12, "μ {mu}: held: {:?} {:?}", b.position() - x0, b.velocity);
+                assert!(b.acceleration.norm() < 1e-9, "μ {mu}: mirrors see it still: {:?}", b.acceleration);
+            } else {
+                let a = (b.velocity.dot(&down) - v0) / (2000.0 * dt);
+                let exact = g * (s - mu * c);
+                assert!((a - exact).abs() < 1e-6 * exact, "μ {mu}: {a} against {exact}");
+                assert!((b.acceleration.dot(&down) - exact).abs() < 1e-6 * exact, "μ {mu}: mirrors: {:?}", b.acceleration);
+            }
+        }
     }
 
     /// The surface points of a body stand for its whole surface: a 2D box's
