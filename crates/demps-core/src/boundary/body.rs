@@ -244,12 +244,13 @@ impl<const D: usize> SurfaceBody<D> {
     /// whose mirror pressure threw a resting block out of the water. A
     /// touching body's mirrors take the free update's acceleration less
     /// its part into each obstacle it touches (`normals`: zero for a body
-    /// resting on the floor) and the free update's spin rate. Friction's
-    /// change of velocity `rubbed` enters them as an acceleration no larger
-    /// than μ times that normal part: a steady slide's deceleration (μ g on
-    /// a floor) and a hold against the slope, not the stop of a slide that
-    /// arrived within the step.
-    fn finish(&mut self, before: (Vector<D>, Spin), touched: bool, normals: &[Vector<D>], rubbed: Vector<D>, g: Vector<D>, dt: f64) {
+    /// resting on the floor; each with the contact's friction coefficient)
+    /// and the free update's spin rate. Friction's change of velocity
+    /// `rubbed` enters them as an acceleration no larger than μ times that
+    /// normal part: a steady slide's deceleration (μ g on a floor) and a
+    /// hold against the slope, not the stop of a slide that arrived within
+    /// the step.
+    fn finish(&mut self, before: (Vector<D>, Spin), touched: bool, normals: &[(Vector<D>, f64)], rubbed: Vector<D>, g: Vector<D>, dt: f64) {
         let (v_old, w_old) = before;
         let m = self.mass;
         self.contact = if touched { (self.velocity - v_old) * (m / dt) - self.force - g * m } else { Vector::zero() };
@@ -264,15 +265,15 @@ impl<const D: usize> SurfaceBody<D> {
         };
         if touched {
             let mut a = self.free_acceleration;
-            let mut pressed = 0.0;
-            for n in normals {
+            let mut cap = 0.0;
+            for (n, mu) in normals {
                 let into = a.dot(n);
                 if into < 0.0 {
                     a -= *n * into;
-                    pressed += -into;
+                    cap -= mu * into;
                 }
             }
-            let (rub, cap) = (rubbed * (1.0 / dt), self.options.friction * pressed);
+            let rub = rubbed * (1.0 / dt);
             let size = rub.norm();
             self.acceleration = if size > cap { a + rub * (cap / size) } else { a + rub };
             self.spin_rate = if self.options.rotates { self.free_spin_rate } else { [0.0; 3] };
@@ -522,11 +523,12 @@ pub fn advance_bodies<const D: usize>(bodies: &mut [SurfaceBody<D>], walls: &mut
             }
         }
     }
-    let mut normals: Vec<Vec<Vector<D>>> = vec![Vec::new(); bodies.len()];
+    let mut normals: Vec<Vec<(Vector<D>, f64)>> = vec![Vec::new(); bodies.len()];
     for c in &contacts {
-        normals[c.a].push(c.n);
+        let mu = c.friction(bodies);
+        normals[c.a].push((c.n, mu));
         if let Some(o) = c.b {
-            normals[o].push(c.n * -1.0);
+            normals[o].push((c.n * -1.0, mu));
         }
     }
     for (k, b) in bodies.iter_mut().enumerate() {
