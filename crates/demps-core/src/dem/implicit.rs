@@ -96,58 +96,73 @@ enum Mode {
     Apart,
 }
 
-/// One candidate pair during a step: frozen geometry, its law, and the
-/// stage's linearisation f = f₀ + A G δq.
+/// One candidate pair during a step: frozen geometry, its law, springs,
+/// the stage's state. Kept small: every pass over the links streams them
+/// (the stage's linearisation f = f₀ + A G δq is in its [`Op`]).
 #[derive(Clone, Copy, Debug)]
 struct Link<const D: usize> {
     mode: Mode,
+    /// The stage's geometry (`geo.normal` is the stage's normal).
     geo: ContactGeometry<D>,
-    /// The partner grain, if the pair is two grains (walls and planes are fixed).
-    j: Option<usize>,
-    law: PairLaw,
+    /// Grain i, and the partner grain or `NO_GRAIN` for a wall or plane.
+    i: u32,
+    j: u32,
+    /// The pair's law: its index in the step's law table.
+    law: u32,
+    bonded: bool,
+    /// In this stage's system (not released).
+    on: bool,
     /// Springs at the start (the tangential one turned into the tangent plane).
     spring_n: f64,
     spring_s: Vector<D>,
     xi_n: f64,
-    bonded: bool,
-    /// In this stage's system (not released).
-    on: bool,
     /// Sliding: the tangential force's direction, and μ f_n of the last round.
     slide: Option<(Vector<D>, f64)>,
-    /// A = a_n nnᵀ + a_t (I − nnᵀ), and f₀.
-    a_n: f64,
-    a_t: f64,
-    f0: Vector<D>,
     /// Relative displacement at the end of stage 1 and of the step.
     d1: Vector<D>,
     d2: Vector<D>,
     /// Contact force now (on i: −f), and the relative velocity of the stage.
     f: Vector<D>,
     u: Vector<D>,
-    /// The normal at the start of the step (`geo.normal` is the stage's).
+    /// The normal at the start of the step.
     n0: Vector<D>,
-    /// Grain i of the pair, and the base relative velocity at the stage.
-    i: usize,
+    /// The base relative velocity at the stage.
     ub: Vector<D>,
     /// The stage's correction of the overlap: geometric overlap at the
     /// stage's positions − (s₀ + n·ΔX), what the linearisation along n
     /// misses (the turning of the pair; ≤ 0).
     c: f64,
     /// Normal and correction of each stage, from the positions the last
-    /// solve of the step predicted (the start normal and 0 at first); the
+    /// solve of the step predicted (the base motion's at first); the
     /// tangential spring at the start, in the start's tangent plane.
     ns: [Vector<D>; 2],
     cs: [f64; 2],
     es0: Vector<D>,
+    /// The tension at which eq. (24) broke the bond at the step's end.
+    broke: Option<f64>,
+}
+
+/// `Link::j` of a wall or a plane.
+const NO_GRAIN: u32 = u32::MAX;
+
+impl<const D: usize> Link<D> {
+    #[inline]
+    fn partner(&self) -> Option<usize> {
+        (self.j != NO_GRAIN).then_some(self.j as usize)
+    }
 }
 
 /// Buffers of the implicit step, kept between steps.
 #[derive(Clone, Debug, Default)]
 pub struct Implicit<const D: usize> {
     links: Vec<Link<D>>,
-    /// Base motion of each grain at the current stage: velocity and spin.
+    /// Base motion of each grain at the current stage: velocity and spin;
+    /// the velocity at stage 1 for the set-up pass.
     base_v: Vec<Vector<D>>,
     base_w: Vec<Spin>,
+    base1: Vec<Vector<D>>,
+    /// Grains whose translation, rotation is fixed (infinite mass, inertia).
+    fixed: Vec<(bool, bool)>,
     /// δq₀, δq̂, the stage's δq, and stage 1's δq.
     dq0: (Vec<Vector<D>>, Vec<Spin>),
     hat: (Vec<Vector<D>>, Vec<Spin>),
@@ -178,7 +193,6 @@ struct Cg<const D: usize> {
     z: Field<D>,
     p: Field<D>,
     ap: Field<D>,
-    rhs: Field<D>,
     /// The solution's increment y = δq − δq̂.
     y: Field<D>,
     diag: (Vec<f64>, Vec<f64>),
@@ -202,19 +216,6 @@ struct Op<const D: usize> {
 }
 
 impl<const D: usize> Op<D> {
-    fn of(l: &Link<D>) -> Self {
-        let on = l.on && l.mode != Mode::Apart;
-        Op {
-            i: l.i as u32,
-            j: l.j.map_or(u32::MAX, |j| j as u32),
-            n: l.geo.normal,
-            arm_i: l.geo.arm_i,
-            arm_j: l.geo.arm_j,
-            a_n: if on { l.a_n } else { 0.0 },
-            a_t: if on { l.a_t } else { 0.0 },
-            f0: if on { l.f0 } else { Vector::zero() },
-        }
-    }
     /// u = G x.
     #[inline]
     fn velocity(&self, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
@@ -295,13 +296,14 @@ impl<const D: usize> Implicit<D> {
     /// One implicit step of the candidate pairs in `pairs` (every pair that
     /// can touch within the step, `Dem`'s skin). Sets each slot's state, activity and
     /// output forces as the explicit sub-cycle does; `info(slot)` is the
-    /// pair's law and its geometry at the start of the step.
+    /// index of the pair's law in `laws` and its geometry at the start of the step.
     pub fn step(
         &mut self,
         g: &Grains<D>,
         pairs: &mut PairList<D>,
         input: &StepInput<D>,
-        info: &(dyn Fn(&PairSlot<D>) -> (PairLaw, ContactGeometry<D>) + Sync),
+        laws: &[PairLaw],
+        info: &(dyn Fn(&PairSlot<D>) -> (u32, ContactGeometry<D>) + Sync),
     ) -> Result<StepOutput<D>, NotConverged> {
         let n = g.len();
         let h = input.h;
@@ -315,15 +317,27 @@ impl<const D: usize> Implicit<D> {
         self.base_v.resize(n, Vector::zero());
         self.base_w.clone_from(&g.spin);
         self.set_base(g, &input.base, 0.0);
-        // Links at the start of the step, in parallel when many.
-        let (base_v, base_w) = (&self.base_v, &self.base_w);
-        let link_of = |s: &PairSlot<D>| -> Link<D> {
-            let (law, geo) = info(s);
+        let mut fixed = std::mem::take(&mut self.fixed);
+        fixed.clear();
+        fixed.extend((0..n).map(|i| (!g.mass[i].is_finite(), !g.inertia[i].is_finite())));
+        // The stages' normals from the base motion (the MPS path, or free
+        // flight): most of a step's turning, so that one solve mostly does.
+        self.stage_positions(g, &input.base, h);
+        // Stage 1's base motion, for its linearisation in the set-up pass.
+        let mut base1 = std::mem::take(&mut self.base1);
+        base1.clear();
+        base1.extend((0..n).map(|i| base_velocity(g, &input.base, i, GAMMA * h)));
+        // The links at the start of the step, their stage geometry and
+        // stage 1's linearisation: one pass, in parallel when many.
+        let (base_v, base_w, at) = (&self.base_v, &self.base_w, &self.at);
+        let link_of = |s: &PairSlot<D>| -> (Link<D>, Op<D>) {
+            let (law_index, geo) = info(s);
+            let law = &laws[law_index as usize];
             let j = partner_grain(s.partner);
             let mut spring_s = s.state.spring_s;
             let mode = if s.active {
                 // The stored tangential spring turned into today's tangent plane.
-                contact_law::tangential::accumulate(&mut spring_s, &geo.normal, &Vector::zero(), 0.0, &law);
+                contact_law::tangential::accumulate(&mut spring_s, &geo.normal, &Vector::zero(), 0.0, law);
                 Mode::Continuing
             } else if geo.overlap > 0.0 {
                 Mode::Fresh { phi: 0.0 }
@@ -337,46 +351,47 @@ impl<const D: usize> Implicit<D> {
                 }
             };
             let (spring_n, xi_n, bonded) = if s.active { (s.state.spring_n, s.state.xi_n, s.state.bonded) } else { (0.0, 0.0, law.cohesion) };
-            Link {
+            let mut l = Link {
                 mode,
                 geo,
-                j,
-                law,
+                i: s.i,
+                j: j.map_or(NO_GRAIN, |j| j as u32),
+                law: law_index,
+                bonded,
+                on: mode != Mode::Apart,
                 spring_n,
                 spring_s: if s.active { spring_s } else { Vector::zero() },
                 xi_n,
-                bonded,
-                on: mode != Mode::Apart,
                 slide: None,
-                a_n: 0.0,
-                a_t: 0.0,
-                f0: Vector::zero(),
                 d1: Vector::zero(),
                 d2: Vector::zero(),
                 f: Vector::zero(),
                 u: Vector::zero(),
                 n0: geo.normal,
-                i: s.i as usize,
                 ub: Vector::zero(),
                 c: 0.0,
                 ns: [geo.normal; 2],
                 cs: [0.0; 2],
                 es0: if s.active { spring_s } else { Vector::zero() },
-            }
+                broke: None,
+            };
+            stage_geometry(&mut l, at, true);
+            enter_stage(&mut l, law, 1, &base1, base_w);
+            let op = stage_op(&l, law, 1, tau, 0.0);
+            (l, op)
         };
         if pairs.slots.len() < crate::parallel::SEQUENTIAL_BELOW {
             self.links.clear();
-            self.links.extend(pairs.slots.iter().map(link_of));
+            self.ops.clear();
+            for (l, op) in pairs.slots.iter().map(link_of) {
+                self.links.push(l);
+                self.ops.push(op);
+            }
         } else {
             use rayon::prelude::*;
-            pairs.slots.par_iter().with_min_len(256).map(link_of).collect_into_vec(&mut self.links);
+            pairs.slots.par_iter().with_min_len(256).map(link_of).unzip_into_vecs(&mut self.links, &mut self.ops);
         }
-        let fixed: Vec<bool> = (0..n).map(|i| !g.mass[i].is_finite()).collect();
-        let spin_fixed: Vec<bool> = (0..n).map(|i| !g.inertia[i].is_finite()).collect();
-        let mut broken = vec![None; self.links.len()];
-        // The stages' normals from the base motion (the MPS path, or free
-        // flight): most of a step's turning, so that one solve mostly does.
-        self.geometric_corrections(g, &input.base, h, true);
+        self.base1 = base1;
         for event in 0..MAX_EVENTS {
             // Stage 1 from δq₀, D̂ = 0.
             self.hat.0.clone_from(&self.dq0.0);
@@ -388,7 +403,7 @@ impl<const D: usize> Implicit<D> {
                 self.guess.0.clone_from(&self.dq1.0);
                 self.guess.1.clone_from(&self.dq1.1);
             }
-            self.stage(g, pairs, 1, tau, input.apply, warm, &fixed, &spin_fixed)?;
+            self.stage(g, pairs, laws, 1, tau, input.apply, warm, event == 0, &fixed)?;
             self.dq1.0.clone_from(&self.dq.0);
             self.dq1.1.clone_from(&self.dq.1);
             // Stage 2 from the extrapolation of stage 1.
@@ -405,71 +420,28 @@ impl<const D: usize> Implicit<D> {
             if warm {
                 std::mem::swap(&mut self.guess, &mut self.last2);
             }
-            self.stage(g, pairs, 2, tau, input.apply, warm, &fixed, &spin_fixed)?;
+            self.stage(g, pairs, laws, 2, tau, input.apply, warm, false, &fixed)?;
             self.last2.0.clone_from(&self.dq.0);
             self.last2.1.clone_from(&self.dq.1);
-            // The geometry at the end of the step: the distance each pair
-            // really reaches, against the frozen normal's s₀ + n·ΔX.
-            let mut changed = self.geometric_corrections(g, &input.base, h, false);
-            // Events at the end of the step: bonds past eq. (24), pairs that touch after all.
-            changed |= any_mut2(&mut self.links, &mut broken, |_, l, broken| {
-                let dn = l.d2.dot(&l.geo.normal);
-                match l.mode {
-                    Mode::Apart if l.geo.overlap + dn > 0.0 && dn > 0.0 => {
-                        l.mode = Mode::Fresh { phi: (-l.geo.overlap / dn).clamp(0.0, 1.0) };
-                        l.on = true;
-                        true
-                    }
-                    Mode::Apart => false,
-                    _ if l.bonded && broken.is_none() && contact_law::cohesion::breaks(end_xi(l), l.geo.mean_diameter, l.law.break_strain) => {
-                        *broken = Some(-l.f.dot(&l.geo.normal));
-                        l.mode = Mode::Apart;
-                        l.on = false;
-                        true
-                    }
-                    _ => false,
-                }
+            // One pass: the geometry at the end of the step (the distance
+            // each pair really reaches, against the frozen normal's
+            // s₀ + n·ΔX), the events there (bonds past eq. (24), pairs
+            // that touch after all), and each slot's state, activity and
+            // output forces as they stand (the last round's are kept).
+            self.stage_positions(g, &input.base, h);
+            let at = &self.at;
+            let changed = any_mut2(&mut self.links, &mut pairs.slots, |_, l, s| {
+                let law = &laws[l.law as usize];
+                let moved = stage_geometry(l, at, false);
+                let event = end_event(l, law);
+                write_back(l, law, s);
+                moved | event
             });
             if !changed {
                 break;
             }
         }
-        // The step's end: states, activity and output forces of every slot.
-        let links = &self.links;
-        any_mut(&mut pairs.slots, |k, s| {
-            let l = &links[k];
-            s.broke = broken[k];
-            let dn = l.d2.dot(&l.geo.normal) + l.c;
-            let s_end = l.geo.overlap + dn;
-            if l.mode == Mode::Apart || (!l.bonded && s_end <= 0.0) {
-                s.active = false;
-                super::system::clear_output(s);
-                return false;
-            }
-            let mut st = ContactState { key: s.state.key, spring_n: 0.0, spring_s: Vector::zero(), xi_n: end_xi(l), bonded: l.bonded };
-            let (ks_factor, e_n0, e_s0) = spring_start(l);
-            let d_t = l.d2 - l.geo.normal * l.d2.dot(&l.geo.normal);
-            st.spring_n = e_n0 + l.law.kn * dn;
-            st.spring_s = e_s0 + d_t * (l.law.ks * ks_factor);
-            let f_n = l.f.dot(&l.geo.normal);
-            let f_t = l.f - l.geo.normal * f_n;
-            if l.slide.is_some() {
-                // As the explicit cap does: spring + dashpot give exactly the
-                // sliding force.
-                let u_t = l.u - l.geo.normal * l.u.dot(&l.geo.normal);
-                st.spring_s = f_t - u_t * l.law.eta_s;
-            }
-            s.state = st;
-            s.active = true;
-            s.force_i = -l.f;
-            let (ti, tj) = contact_law::ContactForce { normal: f_n, tangential: f_t }.torques(&l.geo);
-            s.torque_i = ti;
-            s.torque_j = tj;
-            s.f_n = f_n;
-            s.f_s = f_t.norm();
-            s.strain = s_end / l.geo.mean_diameter;
-            false
-        });
+        self.fixed = fixed;
         // Deviations at the end: δq₂, and δx = h((1 − γ) δq₁ + γ δq₂).
         let mut out = StepOutput { dv: self.dq.0.clone(), dw: self.dq.1.clone(), dx: vec![Vector::zero(); n] };
         for i in 0..n {
@@ -478,13 +450,10 @@ impl<const D: usize> Implicit<D> {
         Ok(out)
     }
 
-    /// Each link's normal and overlap correction at each stage, from the
-    /// positions the last solve predicts there (base motion plus δx); true
-    /// if one moved by more than 1e-6 (normal) or 1e-6 of the mean
-    /// diameter (correction), so that the step is solved again with them.
-    /// With `predict`, before the first solve: the positions of the base
-    /// motion alone, and its relative displacement for the contacts' D.
-    fn geometric_corrections(&mut self, g: &Grains<D>, base: &Base<D>, h: f64, predict: bool) -> bool {
+    /// The grains' displacement at the two stages from the last solve
+    /// (base motion plus δx; before the first, δq₁ = δq₂ = 0: the base
+    /// motion alone), into `self.at`.
+    fn stage_positions(&mut self, g: &Grains<D>, base: &Base<D>, h: f64) {
         let n = g.len();
         let moved = |t: f64, dx: &dyn Fn(usize) -> Vector<D>, out: &mut Vec<Vector<D>>| {
             out.clear();
@@ -506,62 +475,21 @@ impl<const D: usize> Implicit<D> {
         let mut at = std::mem::take(&mut self.at);
         moved(GAMMA * h, &|i| dq1[i] * (GAMMA * h), &mut at[0]);
         moved(h, &|i| (dq1[i] * (1.0 - GAMMA) + dq2[i] * GAMMA) * h, &mut at[1]);
-        let changed = any_mut(&mut self.links, |_, l| {
-            // Planes are flat: their normal is fixed and their overlap linear.
-            if l.mode == Mode::Apart || (l.j.is_none() && l.geo.arm_j == 0.0) {
-                return false;
-            }
-            let mut changed = false;
-            let r0 = l.n0 * (l.geo.mean_diameter - l.geo.overlap);
-            for (stage, moved) in at.iter().enumerate() {
-                let rel = moved[l.i] - l.j.map_or(Vector::zero(), |j| moved[j]);
-                let r = r0 - rel;
-                let dist = r.norm();
-                if !(dist > 0.0) {
-                    continue;
-                }
-                let normal = r * (1.0 / dist);
-                // The spring sees n·D, D the contact points' relative
-                // displacement of the last solve (spin included).
-                let d = if predict {
-                    rel
-                } else if stage == 0 {
-                    l.d1
-                } else {
-                    l.d2
-                };
-                let c = (l.geo.mean_diameter - dist) - (l.geo.overlap + normal.dot(&d));
-                if (normal - l.ns[stage]).norm() > GEOMETRY_TOLERANCE || (c - l.cs[stage]).abs() > GEOMETRY_TOLERANCE * l.geo.mean_diameter {
-                    changed = true;
-                }
-                l.ns[stage] = normal;
-                l.cs[stage] = c;
-            }
-            changed
-        });
         self.at = at;
-        changed
     }
 
     fn set_base(&mut self, g: &Grains<D>, base: &Base<D>, t: f64) {
         for i in 0..g.len() {
-            self.base_v[i] = match base {
-                Base::Free { gravity } => {
-                    if g.mass[i].is_finite() {
-                        g.vel[i] + *gravity * t
-                    } else {
-                        g.vel[i]
-                    }
-                }
-                Base::Carried { drift } => drift[i],
-            };
+            self.base_v[i] = base_velocity(g, base, i, t);
         }
     }
 
     /// One stage: assemble, solve, check the active set; repeat until it
     /// settles. Leaves the stage's δq in `self.dq` and its D in d1 or d2.
+    /// With `linearised`, the links already hold the stage's geometry and
+    /// `self.ops` its linearisation (the set-up pass made them).
     #[allow(clippy::too_many_arguments)]
-    fn stage(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, which: usize, tau: f64, apply: bool, warm: bool, fixed: &[bool], spin_fixed: &[bool]) -> Result<(), NotConverged> {
+    fn stage(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, laws: &[PairLaw], which: usize, tau: f64, apply: bool, warm: bool, linearised: bool, fixed: &[(bool, bool)]) -> Result<(), NotConverged> {
         let extrapolate = if which == 1 { 0.0 } else { (1.0 - GAMMA) / GAMMA };
         self.dq.0.clone_from(&self.hat.0);
         self.dq.1.clone_from(&self.hat.1);
@@ -571,22 +499,17 @@ impl<const D: usize> Implicit<D> {
             // Linearisation of every link (with, first, its geometry at the
             // stage and its base relative velocity there), and its compact
             // record.
-            let (bv, bw) = (&self.base_v, &self.base_w);
-            any_mut2(&mut self.links, &mut self.ops, |_, l, op| {
-                if round == 0 {
-                    l.geo.normal = l.ns[which - 1];
-                    l.c = l.cs[which - 1];
-                    let mut e = l.es0;
-                    contact_law::tangential::accumulate(&mut e, &l.geo.normal, &Vector::zero(), 0.0, &l.law);
-                    l.spring_s = e;
-                    l.ub = link_velocity(l.i, l, bv, bw);
-                }
-                let d_hat = l.d1 * extrapolate;
-                let ub = l.ub;
-                linearise(l, which, tau, &d_hat, &ub);
-                *op = Op::of(l);
-                false
-            });
+            if !(linearised && round == 0) {
+                let (bv, bw) = (&self.base_v, &self.base_w);
+                any_mut2(&mut self.links, &mut self.ops, |_, l, op| {
+                    let law = &laws[l.law as usize];
+                    if round == 0 {
+                        enter_stage(l, law, which, bv, bw);
+                    }
+                    *op = stage_op(l, law, which, tau, extrapolate);
+                    false
+                });
+            }
             self.on_links = self.ops.iter().filter(|o| o.a_n != 0.0 || o.a_t != 0.0).count() as u64;
             if apply {
                 // A later round starts from the last round's solution (its
@@ -595,13 +518,13 @@ impl<const D: usize> Implicit<D> {
                     self.guess.0.clone_from(&self.dq.0);
                     self.guess.1.clone_from(&self.dq.1);
                 }
-                self.solve(g, pairs, which, tau, warm || round > 0, fixed, spin_fixed)?;
+                self.solve(g, pairs, which, tau, warm || round > 0, fixed)?;
             }
             // Forces from the solution, D of the stage, the active set; the
             // forces' output for the rebuild of δq.
             let (dv, dw, ops) = (&self.dq.0, &self.dq.1, &self.ops);
             let changed = any_mut2(&mut self.links, &mut self.out, |k, l, o| {
-                let u = l.ub + link_velocity(l.i, l, dv, dw);
+                let u = l.ub + link_velocity(l, dv, dw);
                 let d = l.d1 * extrapolate + u * tau;
                 l.u = u;
                 if which == 1 {
@@ -615,14 +538,15 @@ impl<const D: usize> Implicit<D> {
                     return false;
                 }
                 let ub = l.ub;
-                let f = l.f0 + apply_a(l, &(u - ub));
-                let changed = settle(l, which, &f, &d, tau, &u, &ub, round);
-                *o = ops[k].output(&l.f);
+                let op = &ops[k];
+                let f = op.f0 + op.a(&(u - ub));
+                let changed = settle(l, &laws[l.law as usize], which, &f, &d, tau, &u, &ub, round);
+                *o = op.output(&l.f);
                 changed
             });
             // δq rebuilt from the forces (momentum to round-off).
             if apply {
-                self.rebuild_dq(g, pairs, tau, fixed, spin_fixed);
+                self.rebuild_dq(g, pairs, tau, fixed);
             }
             if !changed {
                 break;
@@ -670,13 +594,13 @@ impl<const D: usize> Implicit<D> {
 
     /// δq = δq̂ + τ M⁻¹ Σ (−Gᵀ f) from the links' forces.
     /// `out` must hold the links' forces (the settle pass writes them).
-    fn rebuild_dq(&mut self, g: &Grains<D>, pairs: &PairList<D>, tau: f64, fixed: &[bool], spin_fixed: &[bool]) {
+    fn rebuild_dq(&mut self, g: &Grains<D>, pairs: &PairList<D>, tau: f64, fixed: &[(bool, bool)]) {
         let (hat, out) = (&self.hat, &self.out);
         per_grain(&mut self.dq, |i, v, w| {
             let (f, t) = Self::gather(out, pairs, i);
-            *v = if fixed[i] { Vector::zero() } else { hat.0[i] + f * (tau / g.mass[i]) };
+            *v = if fixed[i].0 { Vector::zero() } else { hat.0[i] + f * (tau / g.mass[i]) };
             *w = hat.1[i];
-            if spin_fixed[i] {
+            if fixed[i].1 {
                 *w = [0.0; 3];
             } else {
                 spin_add(w, &t, tau / g.inertia[i]);
@@ -688,32 +612,24 @@ impl<const D: usize> Implicit<D> {
         });
     }
 
-    /// y = (M + τ Gᵀ A G) x, matrix-free through the slots' gather.
-    #[allow(clippy::too_many_arguments)]
-    fn apply_operator(&mut self, g: &Grains<D>, pairs: &PairList<D>, tau: f64, x: &Field<D>, y: &mut Field<D>, fixed: &[bool], spin_fixed: &[bool]) {
-        self.link_updates += self.on_links;
-        self.pass(Pass::Operator(x));
-        let out = &self.out;
-        per_grain(y, |i, v, w| {
-            let (f, t) = Self::gather(out, pairs, i);
-            *v = if fixed[i] { x.0[i] } else { x.0[i] * g.mass[i] - f * tau };
-            for k in 0..3 {
-                w[k] = if spin_fixed[i] { x.1[i][k] } else { x.1[i][k] * g.inertia[i] - t[k] * tau };
-            }
-        });
-    }
-
     /// Solve (M + τ Gᵀ A G) δq = M δq̂ − τ Gᵀ f₀ by Jacobi-preconditioned CG
     /// for the increment y = δq − δq̂ from zero: its right-hand side is
     /// −τ Gᵀ (f₀ + A G δq̂), the links' forces at δq̂, one pass.
+    ///
+    /// Each CG iteration is one pass over the links (the operator's
+    /// forces) and three over the grains (their gather with p·Ap; the
+    /// update of y, r and z with r·z; the new p). The sums run in grain
+    /// order, the translations' before the rotations'.
     #[allow(clippy::too_many_arguments)]
-    fn solve(&mut self, g: &Grains<D>, pairs: &PairList<D>, which: usize, tau: f64, warm: bool, fixed: &[bool], spin_fixed: &[bool]) -> Result<(), NotConverged> {
+    fn solve(&mut self, g: &Grains<D>, pairs: &PairList<D>, which: usize, tau: f64, warm: bool, fixed: &[(bool, bool)]) -> Result<(), NotConverged> {
         let n = g.len();
         let mut cg = std::mem::take(&mut self.cg);
-        for f in [&mut cg.r, &mut cg.z, &mut cg.p, &mut cg.ap, &mut cg.rhs] {
+        for f in [&mut cg.r, &mut cg.z, &mut cg.p, &mut cg.ap] {
             f.0.resize(n, Vector::zero());
             f.1.resize(n, [0.0; 3]);
         }
+        cg.diag.0.resize(n * D, 0.0);
+        cg.diag.1.resize(n * 3, 0.0);
         self.link_updates += self.on_links;
         // The start x₀: δq̂ (y₀ = 0), or the guess when warm; the residual
         // there is −M y₀ − τ Gᵀ f(x₀), the links' forces at x₀ in one pass.
@@ -721,97 +637,79 @@ impl<const D: usize> Implicit<D> {
         reset(&mut y, n);
         let start = std::mem::take(if warm { &mut self.guess } else { &mut self.hat });
         self.pass(Pass::ForcesAt(&start));
-        if warm {
-            let hat = &self.hat;
-            per_grain(&mut y, |i, v, w| {
-                if !fixed[i] {
-                    *v = start.0[i] - hat.0[i];
+        let hat = if warm { &self.hat } else { &start };
+        // One pass over the grains: y₀, the residual, the Jacobi diagonal
+        // (M plus the diagonal of τ Gᵀ A G), z = D⁻¹ r, and the scale of
+        // the solution (M δq̂ and the force impulse, preconditioned norm).
+        let (ops, out) = (&self.ops, &self.out);
+        let (mut scale_v, mut scale_w, mut rz_v, mut rz_w) = (0.0, 0.0, 0.0, 0.0);
+        for i in 0..n {
+            let (is_fixed, spin_fixed) = fixed[i];
+            if warm {
+                if !is_fixed {
+                    y.0[i] = start.0[i] - hat.0[i];
                 }
                 for k in 0..3 {
-                    if !(spin_fixed[i] || (D == 2 && k < 2)) {
-                        w[k] = start.1[i][k] - hat.1[i][k];
+                    if !(spin_fixed || (D == 2 && k < 2)) {
+                        y.1[i][k] = start.1[i][k] - hat.1[i][k];
                     }
                 }
-            });
+            }
+            let (f, t) = Self::gather(out, pairs, i);
+            cg.r.0[i] = if is_fixed { Vector::zero() } else { f * tau - y.0[i] * g.mass[i] };
+            for k in 0..3 {
+                cg.r.1[i][k] = if spin_fixed || (D == 2 && k < 2) { 0.0 } else { t[k] * tau - y.1[i][k] * g.inertia[i] };
+            }
+            let (dvi, dwi) = (&mut cg.diag.0[i * D..(i + 1) * D], &mut cg.diag.1[i * 3..(i + 1) * 3]);
+            dvi.fill(if is_fixed { 1.0 } else { g.mass[i] });
+            dwi.fill(if spin_fixed { 1.0 } else { g.inertia[i] });
+            for (k, as_partner) in pairs.incident(i) {
+                let op = &ops[k];
+                if op.a_n == 0.0 && op.a_t == 0.0 {
+                    continue;
+                }
+                let arm = if as_partner { op.arm_j } else { op.arm_i };
+                if !is_fixed {
+                    for (c, d) in dvi.iter_mut().enumerate() {
+                        *d += tau * (op.a_t + (op.a_n - op.a_t) * op.n[c] * op.n[c]);
+                    }
+                }
+                if !spin_fixed {
+                    for (c, d) in dwi.iter_mut().enumerate() {
+                        if D == 2 && c < 2 {
+                            continue;
+                        }
+                        let along = if D == 2 { 0.0 } else { op.n[c] * op.n[c] };
+                        *d += tau * arm * arm * op.a_t * (1.0 - along);
+                    }
+                }
+            }
+            let rhs_v = if is_fixed { Vector::zero() } else { hat.0[i] * g.mass[i] };
+            let mut rhs_w = [0.0; 3];
+            for k in 0..3 {
+                rhs_w[k] = if spin_fixed { 0.0 } else { hat.1[i][k] * g.inertia[i] };
+            }
+            let (mut zb_v, mut zb_w) = (Vector::zero(), [0.0; 3]);
+            for k in 0..D {
+                zb_v[k] = rhs_v[k] / dvi[k];
+                cg.z.0[i][k] = cg.r.0[i][k] / dvi[k];
+            }
+            for k in 0..3 {
+                zb_w[k] = rhs_w[k] / dwi[k];
+                cg.z.1[i][k] = cg.r.1[i][k] / dwi[k];
+            }
+            scale_v += rhs_v.dot(&zb_v);
+            scale_w += spin_dot(&rhs_w, &zb_w);
+            rz_v += cg.r.0[i].dot(&cg.z.0[i]);
+            rz_w += spin_dot(&cg.r.1[i], &cg.z.1[i]);
+        }
+        if warm {
             self.guess = start;
         } else {
             self.hat = start;
         }
-        {
-            let (out, y) = (&self.out, &y);
-            per_grain(&mut cg.r, |i, v, w| {
-                let (f, t) = Self::gather(out, pairs, i);
-                *v = if fixed[i] { Vector::zero() } else { f * tau - y.0[i] * g.mass[i] };
-                for k in 0..3 {
-                    w[k] = if spin_fixed[i] || (D == 2 && k < 2) { 0.0 } else { t[k] * tau - y.1[i][k] * g.inertia[i] };
-                }
-            });
-        }
-        // Jacobi: M plus the diagonal of τ Gᵀ A G, per grain (in parallel when many).
-        cg.diag.0.resize(n * D, 0.0);
-        cg.diag.1.resize(n * 3, 0.0);
-        {
-            let ops = &self.ops;
-            let diag_of = |i: usize, dvi: &mut [f64], dwi: &mut [f64]| {
-                dvi.fill(if fixed[i] { 1.0 } else { g.mass[i] });
-                dwi.fill(if spin_fixed[i] { 1.0 } else { g.inertia[i] });
-                for (k, as_partner) in pairs.incident(i) {
-                    let op = &ops[k];
-                    if op.a_n == 0.0 && op.a_t == 0.0 {
-                        continue;
-                    }
-                    let arm = if as_partner { op.arm_j } else { op.arm_i };
-                    if !fixed[i] {
-                        for (c, d) in dvi.iter_mut().enumerate() {
-                            *d += tau * (op.a_t + (op.a_n - op.a_t) * op.n[c] * op.n[c]);
-                        }
-                    }
-                    if !spin_fixed[i] {
-                        for (c, d) in dwi.iter_mut().enumerate() {
-                            if D == 2 && c < 2 {
-                                continue;
-                            }
-                            let along = if D == 2 { 0.0 } else { op.n[c] * op.n[c] };
-                            *d += tau * arm * arm * op.a_t * (1.0 - along);
-                        }
-                    }
-                }
-            };
-            let (dv, dw) = (&mut cg.diag.0, &mut cg.diag.1);
-            if n < crate::parallel::SEQUENTIAL_BELOW {
-                for (i, (dvi, dwi)) in dv.chunks_mut(D).zip(dw.chunks_mut(3)).enumerate() {
-                    diag_of(i, dvi, dwi);
-                }
-            } else {
-                use rayon::prelude::*;
-                dv.par_chunks_mut(D).zip(dw.par_chunks_mut(3)).enumerate().with_min_len(256).for_each(|(i, (dvi, dwi))| diag_of(i, dvi, dwi));
-            }
-        }
-        let dot = |a: &Field<D>, b: &Field<D>| -> f64 { a.0.iter().zip(&b.0).map(|(p, q)| p.dot(q)).sum::<f64>() + a.1.iter().zip(&b.1).map(|(p, q)| p[0] * q[0] + p[1] * q[1] + p[2] * q[2]).sum::<f64>() };
-        let precondition = |r: &Field<D>, z: &mut Field<D>, diag: &(Vec<f64>, Vec<f64>)| {
-            for i in 0..n {
-                for k in 0..D {
-                    z.0[i][k] = r.0[i][k] / diag.0[i * D + k];
-                }
-                for k in 0..3 {
-                    z.1[i][k] = r.1[i][k] / diag.1[i * 3 + k];
-                }
-            }
-        };
-        // The scale of the solution: M δq̂ and the force impulse, in the
-        // preconditioned norm.
-        per_grain(&mut cg.rhs, |i, v, w| {
-            *v = if fixed[i] { Vector::zero() } else { self.hat.0[i] * g.mass[i] };
-            for k in 0..3 {
-                w[k] = if spin_fixed[i] { 0.0 } else { self.hat.1[i][k] * g.inertia[i] };
-            }
-        });
-        let mut zb = std::mem::take(&mut cg.z);
-        precondition(&cg.rhs, &mut zb, &cg.diag);
-        let scale = dot(&cg.rhs, &zb).sqrt();
-        cg.z = zb;
-        precondition(&cg.r, &mut cg.z, &cg.diag);
-        let mut rz = dot(&cg.r, &cg.z);
+        let scale = (scale_v + scale_w).sqrt();
+        let mut rz = rz_v + rz_w;
         // The tolerance is relative to the stage's cold start (M δq̂ and the
         // force impulse at δq̂), kept for its warm starts.
         if !warm {
@@ -823,13 +721,23 @@ impl<const D: usize> Implicit<D> {
             cg.p.0.copy_from_slice(&cg.z.0);
             cg.p.1.copy_from_slice(&cg.z.1);
             loop {
-                let mut ap = std::mem::take(&mut cg.ap);
-                let p = std::mem::take(&mut cg.p);
-                self.apply_operator(g, pairs, tau, &p, &mut ap, fixed, spin_fixed);
-                cg.p = p;
-                cg.ap = ap;
-                let pap = dot(&cg.p, &cg.ap);
-                let alpha = rz / pap;
+                // Ap = (M + τ Gᵀ A G) p, matrix-free through the links' gather.
+                self.link_updates += self.on_links;
+                self.pass(Pass::Operator(&cg.p));
+                let out = &self.out;
+                let (mut pap_v, mut pap_w) = (0.0, 0.0);
+                for i in 0..n {
+                    let (f, t) = Self::gather(out, pairs, i);
+                    let (x, ap) = ((&cg.p.0[i], &cg.p.1[i]), (&mut cg.ap.0[i], &mut cg.ap.1[i]));
+                    *ap.0 = if fixed[i].0 { *x.0 } else { *x.0 * g.mass[i] - f * tau };
+                    for k in 0..3 {
+                        ap.1[k] = if fixed[i].1 { x.1[k] } else { x.1[k] * g.inertia[i] - t[k] * tau };
+                    }
+                    pap_v += x.0.dot(ap.0);
+                    pap_w += spin_dot(x.1, ap.1);
+                }
+                let alpha = rz / (pap_v + pap_w);
+                let (mut rz_v, mut rz_w) = (0.0, 0.0);
                 for i in 0..n {
                     y.0[i] += cg.p.0[i] * alpha;
                     cg.r.0[i] -= cg.ap.0[i] * alpha;
@@ -837,10 +745,17 @@ impl<const D: usize> Implicit<D> {
                         y.1[i][k] += cg.p.1[i][k] * alpha;
                         cg.r.1[i][k] -= cg.ap.1[i][k] * alpha;
                     }
+                    for k in 0..D {
+                        cg.z.0[i][k] = cg.r.0[i][k] / cg.diag.0[i * D + k];
+                    }
+                    for k in 0..3 {
+                        cg.z.1[i][k] = cg.r.1[i][k] / cg.diag.1[i * 3 + k];
+                    }
+                    rz_v += cg.r.0[i].dot(&cg.z.0[i]);
+                    rz_w += spin_dot(&cg.r.1[i], &cg.z.1[i]);
                 }
                 it += 1;
-                precondition(&cg.r, &mut cg.z, &cg.diag);
-                let rz_new = dot(&cg.r, &cg.z);
+                let rz_new = rz_v + rz_w;
                 if rz_new.sqrt() <= target {
                     break;
                 }
@@ -872,6 +787,12 @@ impl<const D: usize> Implicit<D> {
     }
 }
 
+/// p·q of two spins, in component order.
+#[inline]
+fn spin_dot(p: &Spin, q: &Spin) -> f64 {
+    p[0] * q[0] + p[1] * q[1] + p[2] * q[2]
+}
+
 /// u = G q of a pair with geometry `geo` for grain velocities and spins (v, w).
 fn relative<const D: usize>(i: usize, j: Option<usize>, geo: &ContactGeometry<D>, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
     let mut u = v[i] + spin_cross(&w[i], &(geo.normal * geo.arm_i));
@@ -883,12 +804,145 @@ fn relative<const D: usize>(i: usize, j: Option<usize>, geo: &ContactGeometry<D>
 
 /// u = G x of a link for grain velocities and spins (v, w) alone.
 #[inline]
-fn link_velocity<const D: usize>(i: usize, l: &Link<D>, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
+fn link_velocity<const D: usize>(l: &Link<D>, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
+    let i = l.i as usize;
     let mut u = v[i] + spin_cross(&w[i], &(l.geo.normal * l.geo.arm_i));
-    if let Some(j) = l.j {
+    if let Some(j) = l.partner() {
         u -= v[j] + spin_cross(&w[j], &(l.geo.normal * (-l.geo.arm_j)));
     }
     u
+}
+
+/// Grain i's base velocity at the time t into the step.
+#[inline]
+fn base_velocity<const D: usize>(g: &Grains<D>, base: &Base<D>, i: usize, t: f64) -> Vector<D> {
+    match base {
+        Base::Free { gravity } => {
+            if g.mass[i].is_finite() {
+                g.vel[i] + *gravity * t
+            } else {
+                g.vel[i]
+            }
+        }
+        Base::Carried { drift } => drift[i],
+    }
+}
+
+/// A link's normal and overlap correction at each stage, from the grains'
+/// displacements there (`at`, [`Implicit::stage_positions`]); true if one
+/// moved by more than 1e-6 (normal) or 1e-6 of the mean diameter
+/// (correction), so that the step is solved again with them. With
+/// `predict`, before the first solve: the displacement of the base motion
+/// stands for the contacts' D too.
+fn stage_geometry<const D: usize>(l: &mut Link<D>, at: &[Vec<Vector<D>>; 2], predict: bool) -> bool {
+    // Planes are flat: their normal is fixed and their overlap linear.
+    if l.mode == Mode::Apart || (l.j == NO_GRAIN && l.geo.arm_j == 0.0) {
+        return false;
+    }
+    let mut changed = false;
+    let r0 = l.n0 * (l.geo.mean_diameter - l.geo.overlap);
+    for (stage, moved) in at.iter().enumerate() {
+        let rel = moved[l.i as usize] - l.partner().map_or(Vector::zero(), |j| moved[j]);
+        let r = r0 - rel;
+        let dist = r.norm();
+        if !(dist > 0.0) {
+            continue;
+        }
+        let normal = r * (1.0 / dist);
+        // The spring sees n·D, D the contact points' relative
+        // displacement of the last solve (spin included).
+        let d = if predict {
+            rel
+        } else if stage == 0 {
+            l.d1
+        } else {
+            l.d2
+        };
+        let c = (l.geo.mean_diameter - dist) - (l.geo.overlap + normal.dot(&d));
+        if (normal - l.ns[stage]).norm() > GEOMETRY_TOLERANCE || (c - l.cs[stage]).abs() > GEOMETRY_TOLERANCE * l.geo.mean_diameter {
+            changed = true;
+        }
+        l.ns[stage] = normal;
+        l.cs[stage] = c;
+    }
+    changed
+}
+
+/// Round 0 of a stage: the link takes the stage's normal and overlap
+/// correction, its start spring turned into that tangent plane, and its
+/// base relative velocity there.
+#[inline]
+fn enter_stage<const D: usize>(l: &mut Link<D>, law: &PairLaw, which: usize, bv: &[Vector<D>], bw: &[Spin]) {
+    l.geo.normal = l.ns[which - 1];
+    l.c = l.cs[which - 1];
+    let mut e = l.es0;
+    contact_law::tangential::accumulate(&mut e, &l.geo.normal, &Vector::zero(), 0.0, law);
+    l.spring_s = e;
+    l.ub = link_velocity(l, bv, bw);
+}
+
+/// The link's part of the stage's system (zero when it is released or apart).
+#[inline]
+fn stage_op<const D: usize>(l: &Link<D>, law: &PairLaw, which: usize, tau: f64, extrapolate: f64) -> Op<D> {
+    let d_hat = l.d1 * extrapolate;
+    linearise(l, law, l.on && l.mode != Mode::Apart, which, tau, &d_hat, &l.ub)
+}
+
+/// The events at the end of the step: a bond past eq. (24) breaks (the
+/// pair is apart for the step solved again), a pair not expected to touch
+/// that overlaps after all becomes fresh. True if either happened.
+fn end_event<const D: usize>(l: &mut Link<D>, law: &PairLaw) -> bool {
+    let dn = l.d2.dot(&l.geo.normal);
+    match l.mode {
+        Mode::Apart if l.geo.overlap + dn > 0.0 && dn > 0.0 => {
+            l.mode = Mode::Fresh { phi: (-l.geo.overlap / dn).clamp(0.0, 1.0) };
+            l.on = true;
+            true
+        }
+        Mode::Apart => false,
+        _ if l.bonded && l.broke.is_none() && contact_law::cohesion::breaks(end_xi(l), l.geo.mean_diameter, law.break_strain) => {
+            l.broke = Some(-l.f.dot(&l.geo.normal));
+            l.mode = Mode::Apart;
+            l.on = false;
+            true
+        }
+        _ => false,
+    }
+}
+
+/// The slot's state, activity and output forces from its link at the
+/// step's end.
+fn write_back<const D: usize>(l: &Link<D>, law: &PairLaw, s: &mut PairSlot<D>) {
+    s.broke = l.broke;
+    let dn = l.d2.dot(&l.geo.normal) + l.c;
+    let s_end = l.geo.overlap + dn;
+    if l.mode == Mode::Apart || (!l.bonded && s_end <= 0.0) {
+        s.active = false;
+        super::system::clear_output(s);
+        return;
+    }
+    let mut st = ContactState { key: s.state.key, spring_n: 0.0, spring_s: Vector::zero(), xi_n: end_xi(l), bonded: l.bonded };
+    let (ks_factor, e_n0, e_s0) = spring_start(l, law);
+    let d_t = l.d2 - l.geo.normal * l.d2.dot(&l.geo.normal);
+    st.spring_n = e_n0 + law.kn * dn;
+    st.spring_s = e_s0 + d_t * (law.ks * ks_factor);
+    let f_n = l.f.dot(&l.geo.normal);
+    let f_t = l.f - l.geo.normal * f_n;
+    if l.slide.is_some() {
+        // As the explicit cap does: spring + dashpot give exactly the
+        // sliding force.
+        let u_t = l.u - l.geo.normal * l.u.dot(&l.geo.normal);
+        st.spring_s = f_t - u_t * law.eta_s;
+    }
+    s.state = st;
+    s.active = true;
+    s.force_i = -l.f;
+    let (ti, tj) = contact_law::ContactForce { normal: f_n, tangential: f_t }.torques(&l.geo);
+    s.torque_i = ti;
+    s.torque_j = tj;
+    s.f_n = f_n;
+    s.f_s = f_t.norm();
+    s.strain = s_end / l.geo.mean_diameter;
 }
 
 /// `f(i, v, ω)` for every grain's entry of a field, in parallel when many.
@@ -908,9 +962,9 @@ fn per_grain<const D: usize>(field: &mut Field<D>, f: impl Fn(usize, &mut Vector
 /// tangential stiffness: a fresh contact's normal spring starts from the
 /// gap (e_n = k_n s₀), its tangential one from zero and only over the
 /// part 1 − φ of the step it is in contact.
-fn spring_start<const D: usize>(l: &Link<D>) -> (f64, f64, Vector<D>) {
+fn spring_start<const D: usize>(l: &Link<D>, law: &PairLaw) -> (f64, f64, Vector<D>) {
     match l.mode {
-        Mode::Fresh { phi } => (1.0 - phi, l.law.kn * l.geo.overlap, Vector::zero()),
+        Mode::Fresh { phi } => (1.0 - phi, law.kn * l.geo.overlap, Vector::zero()),
         _ => (1.0, l.spring_n, l.spring_s),
     }
 }
@@ -924,68 +978,57 @@ fn end_xi<const D: usize>(l: &Link<D>) -> f64 {
     }
 }
 
-/// A u for a link: a_n n (n·u) + a_t (u − n (n·u)).
-#[inline]
-fn apply_a<const D: usize>(l: &Link<D>, u: &Vector<D>) -> Vector<D> {
-    let n = &l.geo.normal;
-    let un = u.dot(n);
-    *n * (l.a_n * un) + (*u - *n * un) * l.a_t
-}
-
 /// The stage's f = f₀ + A G δq for a link (see the module docs), from its
 /// start springs, the stage's D̂ and the base relative velocity u_b:
-/// f₀ = spring + w_s K (D̂ + τ u_b) + w_d C u_b.
-fn linearise<const D: usize>(l: &mut Link<D>, which: usize, tau: f64, d_hat: &Vector<D>, ub: &Vector<D>) {
-    let (ks_factor, e_n0, e_s0) = spring_start(l);
+/// f₀ = spring + w_s K (D̂ + τ u_b) + w_d C u_b; A = 0 and f₀ = 0 unless `on`.
+fn linearise<const D: usize>(l: &Link<D>, law: &PairLaw, on: bool, which: usize, tau: f64, d_hat: &Vector<D>, ub: &Vector<D>) -> Op<D> {
+    let n = l.geo.normal;
+    let mut op = Op { i: l.i, j: l.j, n, arm_i: l.geo.arm_i, arm_j: l.geo.arm_j, a_n: 0.0, a_t: 0.0, f0: Vector::zero() };
+    if !on {
+        return op;
+    }
+    let (ks_factor, e_n0, e_s0) = spring_start(l, law);
     let (ws, wd) = match l.mode {
         Mode::Fresh { phi } => (if which == 2 || phi < GAMMA { 1.0 } else { 0.0 }, 1.0 - phi),
         _ => (1.0, 1.0),
     };
-    let law = &l.law;
-    let n = l.geo.normal;
     let (kn, ks) = (ws * law.kn, ws * law.ks * ks_factor);
     let (cn, cs) = (wd * law.eta_n, wd * law.eta_s);
-    l.a_n = kn * tau + cn;
-    l.a_t = ks * tau + cs;
+    op.a_n = kn * tau + cn;
+    op.a_t = ks * tau + cs;
     let d = *d_hat + *ub * tau;
     let dn = d.dot(&n);
     let ubn = ub.dot(&n);
     let f_n0 = ws * e_n0 + kn * (dn + l.c) + cn * ubn;
     let f_t0 = (e_s0 * ws) + (d - n * dn) * ks + (*ub - n * ubn) * cs;
-    l.f0 = n * f_n0 + f_t0;
+    op.f0 = n * f_n0 + f_t0;
     if let Some((dir, cap)) = l.slide {
-        l.a_t = 0.0;
-        l.f0 = n * f_n0 + dir * cap;
+        op.a_t = 0.0;
+        op.f0 = n * f_n0 + dir * cap;
     }
-    if !l.on {
-        l.a_n = 0.0;
-        l.a_t = 0.0;
-        l.f0 = Vector::zero();
-    }
+    op
 }
 
 /// After a solve: the link's force from the solution, then the active
 /// set: release or take back a tension-free or parted contact, start or
 /// update sliding. True if the link's part in the system changed.
 #[allow(clippy::too_many_arguments)]
-fn settle<const D: usize>(l: &mut Link<D>, which: usize, f_trial: &Vector<D>, d: &Vector<D>, tau: f64, u: &Vector<D>, ub: &Vector<D>, round: usize) -> bool {
+fn settle<const D: usize>(l: &mut Link<D>, law: &PairLaw, which: usize, f_trial: &Vector<D>, d: &Vector<D>, tau: f64, u: &Vector<D>, ub: &Vector<D>, round: usize) -> bool {
     let n = l.geo.normal;
     // The force the link would carry if it were on (for a released one too).
     let f_full = if l.on {
         *f_trial
     } else {
-        let mut probe = *l;
-        probe.on = true;
         let d_hat = *d - *u * tau;
-        linearise(&mut probe, which, tau, &d_hat, ub);
-        probe.f0 + apply_a(&probe, &(*u - *ub))
+        let probe = linearise(l, law, true, which, tau, &d_hat, ub);
+        probe.f0 + probe.a(&(*u - *ub))
     };
     let f_n = f_full.dot(&n);
     let overlap = l.geo.overlap + d.dot(&n);
     let fresh_stage1 = matches!(l.mode, Mode::Fresh { .. }) && which == 1;
     let want_on = if l.bonded {
         true
-    } else if l.law.no_tension {
+    } else if law.no_tension {
         f_n > 0.0
     } else {
         overlap > 0.0 || fresh_stage1
@@ -997,7 +1040,7 @@ fn settle<const D: usize>(l: &mut Link<D>, which: usize, f_trial: &Vector<D>, d:
     }
     l.f = if l.on { f_full } else { Vector::zero() };
     if l.on && !l.bonded {
-        let cap = l.law.friction * f_n.max(0.0);
+        let cap = law.friction * f_n.max(0.0);
         let f_t = f_full - n * f_n;
         match l.slide {
             None if f_t.norm() > cap * (1.0 + 1e-12) && f_t.norm() > 0.0 => {
@@ -1013,7 +1056,7 @@ fn settle<const D: usize>(l: &mut Link<D>, which: usize, f_trial: &Vector<D>, d:
             None => {}
         }
     }
-    if l.on && l.law.no_tension && !l.bonded {
+    if l.on && law.no_tension && !l.bonded {
         // Never pull: the released contact is off in the next round.
         l.f = n * f_n.max(0.0) + (l.f - n * f_n);
     }

@@ -118,7 +118,14 @@ impl LawTable {
     }
     #[inline]
     pub fn get(&self, a: u16, b: u16) -> &PairLaw {
-        &self.laws[a as usize * self.n + b as usize]
+        &self.laws[self.index(a, b) as usize]
+    }
+    /// The position of the law of materials a and b in [`Self::as_slice`].
+    pub fn index(&self, a: u16, b: u16) -> u32 {
+        (a as usize * self.n + b as usize) as u32
+    }
+    pub fn as_slice(&self) -> &[PairLaw] {
+        &self.laws
     }
     pub fn len(&self) -> usize {
         self.n

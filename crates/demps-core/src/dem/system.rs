@@ -441,10 +441,13 @@ impl<const D: usize> Dem<D> {
         };
         let apply = carried.is_none_or(|c| c.2);
         let input = StepInput { h, base, dv0: &dv0, apply };
-        // Each candidate's law and its geometry at the start.
+        // Each candidate's law (its index in the table) and its geometry at the start.
         let (grains, walls, planes, laws) = (&self.grains, &self.walls, &self.planes, &self.laws);
-        let info = |s: &PairSlot<D>| (*pair_law(grains, walls, planes, laws, s), slot_geometry(s, grains, walls, planes).0);
-        let out = self.implicit.step(&self.grains, &mut self.pairs, &input, &info);
+        let info = |s: &PairSlot<D>| {
+            let (mi, mj) = pair_materials(grains, walls, planes, s);
+            (laws.index(mi, mj), slot_geometry(s, grains, walls, planes).0)
+        };
+        let out = self.implicit.step(&self.grains, &mut self.pairs, &input, laws.as_slice(), &info);
         let out = out.map_err(|e| Error::DemNotConverged {
             iterations: e.iterations,
             residual: e.residual,
@@ -788,13 +791,19 @@ fn evaluate_slot<const D: usize>(s: &mut PairSlot<D>, g: &Grains<D>, walls: &Wal
 
 /// The contact law of a candidate pair.
 fn pair_law<'a, const D: usize>(g: &Grains<D>, walls: &WallDisks<D>, planes: &[Plane<D>], laws: &'a LawTable, s: &PairSlot<D>) -> &'a PairLaw {
+    let (mi, mj) = pair_materials(g, walls, planes, s);
+    laws.get(mi, mj)
+}
+
+/// The materials of a candidate pair's two sides.
+fn pair_materials<const D: usize>(g: &Grains<D>, walls: &WallDisks<D>, planes: &[Plane<D>], s: &PairSlot<D>) -> (u16, u16) {
     let mi = g.material[s.i as usize];
     let mj = match s.partner {
         Partner::Grain(j) => g.material[j as usize],
         Partner::Wall(w) => walls.material[w as usize],
         Partner::Plane(k) => planes[k as usize].material,
     };
-    laws.get(mi, mj)
+    (mi, mj)
 }
 
 /// Geometry of a candidate pair now, and its partner's velocity, spin and
