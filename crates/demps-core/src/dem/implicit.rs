@@ -189,13 +189,37 @@ pub struct Implicit<const D: usize> {
 
 #[derive(Clone, Debug, Default)]
 struct Cg<const D: usize> {
-    r: Field<D>,
-    z: Field<D>,
+    grains: Vec<CgGrain<D>>,
     p: Field<D>,
     ap: Field<D>,
-    /// The solution's increment y = δq − δq̂.
-    y: Field<D>,
-    diag: (Vec<f64>, Vec<f64>),
+}
+
+/// One grain's entries of the CG vectors that only the loops over the
+/// grains touch: the solution's increment y = δq − δq̂, the residual r,
+/// z = D⁻¹ r, and the Jacobi diagonal D (translation, rotation).
+#[derive(Clone, Copy, Debug, Default)]
+struct CgGrain<const D: usize> {
+    y: Vector<D>,
+    yw: Spin,
+    r: Vector<D>,
+    rw: Spin,
+    z: Vector<D>,
+    zw: Spin,
+    dv: Vector<D>,
+    dw: Spin,
+}
+
+impl<const D: usize> CgGrain<D> {
+    /// z = D⁻¹ r.
+    #[inline]
+    fn precondition(&mut self) {
+        for k in 0..D {
+            self.z[k] = self.r[k] / self.dv[k];
+        }
+        for k in 0..3 {
+            self.zw[k] = self.rw[k] / self.dw[k];
+        }
+    }
 }
 
 type Field<const D: usize> = (Vec<Vector<D>>, Vec<Spin>);
@@ -618,98 +642,100 @@ impl<const D: usize> Implicit<D> {
     ///
     /// Each CG iteration is one pass over the links (the operator's
     /// forces) and three over the grains (their gather with p·Ap; the
-    /// update of y, r and z with r·z; the new p). The sums run in grain
-    /// order, the translations' before the rotations'.
+    /// update of y, r and z with r·z; the new p), in parallel when many.
+    /// The sums are formed over fixed chunks of grains and added in chunk
+    /// order (translations, then rotations): the same bits for any number
+    /// of threads.
     #[allow(clippy::too_many_arguments)]
     fn solve(&mut self, g: &Grains<D>, pairs: &PairList<D>, which: usize, tau: f64, warm: bool, fixed: &[(bool, bool)]) -> Result<(), NotConverged> {
         let n = g.len();
         let mut cg = std::mem::take(&mut self.cg);
-        for f in [&mut cg.r, &mut cg.z, &mut cg.p, &mut cg.ap] {
+        for f in [&mut cg.p, &mut cg.ap] {
             f.0.resize(n, Vector::zero());
             f.1.resize(n, [0.0; 3]);
         }
-        cg.diag.0.resize(n * D, 0.0);
-        cg.diag.1.resize(n * 3, 0.0);
+        cg.grains.clear();
+        cg.grains.resize(n, CgGrain::default());
         self.link_updates += self.on_links;
         // The start x₀: δq̂ (y₀ = 0), or the guess when warm; the residual
         // there is −M y₀ − τ Gᵀ f(x₀), the links' forces at x₀ in one pass.
-        let mut y = std::mem::take(&mut cg.y);
-        reset(&mut y, n);
         let start = std::mem::take(if warm { &mut self.guess } else { &mut self.hat });
         self.pass(Pass::ForcesAt(&start));
         let hat = if warm { &self.hat } else { &start };
         // One pass over the grains: y₀, the residual, the Jacobi diagonal
         // (M plus the diagonal of τ Gᵀ A G), z = D⁻¹ r, and the scale of
         // the solution (M δq̂ and the force impulse, preconditioned norm).
-        let (ops, out) = (&self.ops, &self.out);
-        let (mut scale_v, mut scale_w, mut rz_v, mut rz_w) = (0.0, 0.0, 0.0, 0.0);
-        for i in 0..n {
-            let (is_fixed, spin_fixed) = fixed[i];
-            if warm {
-                if !is_fixed {
-                    y.0[i] = start.0[i] - hat.0[i];
+        let (ops, out, start_ref) = (&self.ops, &self.out, &start);
+        let sums = chunk_sums(&mut cg.grains, |first, chunk| {
+            let mut s = [0.0; 4];
+            for (k, c) in chunk.iter_mut().enumerate() {
+                let i = first + k;
+                let (is_fixed, spin_fixed) = fixed[i];
+                if warm {
+                    if !is_fixed {
+                        c.y = start_ref.0[i] - hat.0[i];
+                    }
+                    for k in 0..3 {
+                        if !(spin_fixed || (D == 2 && k < 2)) {
+                            c.yw[k] = start_ref.1[i][k] - hat.1[i][k];
+                        }
+                    }
+                }
+                let (f, t) = Self::gather(out, pairs, i);
+                c.r = if is_fixed { Vector::zero() } else { f * tau - c.y * g.mass[i] };
+                for k in 0..3 {
+                    c.rw[k] = if spin_fixed || (D == 2 && k < 2) { 0.0 } else { t[k] * tau - c.yw[k] * g.inertia[i] };
+                }
+                c.dv = Vector([if is_fixed { 1.0 } else { g.mass[i] }; D]);
+                c.dw = [if spin_fixed { 1.0 } else { g.inertia[i] }; 3];
+                for (k, as_partner) in pairs.incident(i) {
+                    let op = &ops[k];
+                    if op.a_n == 0.0 && op.a_t == 0.0 {
+                        continue;
+                    }
+                    let arm = if as_partner { op.arm_j } else { op.arm_i };
+                    if !is_fixed {
+                        for d in 0..D {
+                            c.dv[d] += tau * (op.a_t + (op.a_n - op.a_t) * op.n[d] * op.n[d]);
+                        }
+                    }
+                    if !spin_fixed {
+                        for d in 0..3 {
+                            if D == 2 && d < 2 {
+                                continue;
+                            }
+                            let along = if D == 2 { 0.0 } else { op.n[d] * op.n[d] };
+                            c.dw[d] += tau * arm * arm * op.a_t * (1.0 - along);
+                        }
+                    }
+                }
+                let rhs_v = if is_fixed { Vector::zero() } else { hat.0[i] * g.mass[i] };
+                let mut rhs_w = [0.0; 3];
+                for k in 0..3 {
+                    rhs_w[k] = if spin_fixed { 0.0 } else { hat.1[i][k] * g.inertia[i] };
+                }
+                let (mut zb_v, mut zb_w) = (Vector::zero(), [0.0; 3]);
+                for k in 0..D {
+                    zb_v[k] = rhs_v[k] / c.dv[k];
                 }
                 for k in 0..3 {
-                    if !(spin_fixed || (D == 2 && k < 2)) {
-                        y.1[i][k] = start.1[i][k] - hat.1[i][k];
-                    }
+                    zb_w[k] = rhs_w[k] / c.dw[k];
                 }
+                c.precondition();
+                s[0] += rhs_v.dot(&zb_v);
+                s[1] += spin_dot(&rhs_w, &zb_w);
+                s[2] += c.r.dot(&c.z);
+                s[3] += spin_dot(&c.rw, &c.zw);
             }
-            let (f, t) = Self::gather(out, pairs, i);
-            cg.r.0[i] = if is_fixed { Vector::zero() } else { f * tau - y.0[i] * g.mass[i] };
-            for k in 0..3 {
-                cg.r.1[i][k] = if spin_fixed || (D == 2 && k < 2) { 0.0 } else { t[k] * tau - y.1[i][k] * g.inertia[i] };
-            }
-            let (dvi, dwi) = (&mut cg.diag.0[i * D..(i + 1) * D], &mut cg.diag.1[i * 3..(i + 1) * 3]);
-            dvi.fill(if is_fixed { 1.0 } else { g.mass[i] });
-            dwi.fill(if spin_fixed { 1.0 } else { g.inertia[i] });
-            for (k, as_partner) in pairs.incident(i) {
-                let op = &ops[k];
-                if op.a_n == 0.0 && op.a_t == 0.0 {
-                    continue;
-                }
-                let arm = if as_partner { op.arm_j } else { op.arm_i };
-                if !is_fixed {
-                    for (c, d) in dvi.iter_mut().enumerate() {
-                        *d += tau * (op.a_t + (op.a_n - op.a_t) * op.n[c] * op.n[c]);
-                    }
-                }
-                if !spin_fixed {
-                    for (c, d) in dwi.iter_mut().enumerate() {
-                        if D == 2 && c < 2 {
-                            continue;
-                        }
-                        let along = if D == 2 { 0.0 } else { op.n[c] * op.n[c] };
-                        *d += tau * arm * arm * op.a_t * (1.0 - along);
-                    }
-                }
-            }
-            let rhs_v = if is_fixed { Vector::zero() } else { hat.0[i] * g.mass[i] };
-            let mut rhs_w = [0.0; 3];
-            for k in 0..3 {
-                rhs_w[k] = if spin_fixed { 0.0 } else { hat.1[i][k] * g.inertia[i] };
-            }
-            let (mut zb_v, mut zb_w) = (Vector::zero(), [0.0; 3]);
-            for k in 0..D {
-                zb_v[k] = rhs_v[k] / dvi[k];
-                cg.z.0[i][k] = cg.r.0[i][k] / dvi[k];
-            }
-            for k in 0..3 {
-                zb_w[k] = rhs_w[k] / dwi[k];
-                cg.z.1[i][k] = cg.r.1[i][k] / dwi[k];
-            }
-            scale_v += rhs_v.dot(&zb_v);
-            scale_w += spin_dot(&rhs_w, &zb_w);
-            rz_v += cg.r.0[i].dot(&cg.z.0[i]);
-            rz_w += spin_dot(&cg.r.1[i], &cg.z.1[i]);
-        }
+            s
+        });
         if warm {
             self.guess = start;
         } else {
             self.hat = start;
         }
-        let scale = (scale_v + scale_w).sqrt();
-        let mut rz = rz_v + rz_w;
+        let scale = (sums[0] + sums[1]).sqrt();
+        let mut rz = sums[2] + sums[3];
         // The tolerance is relative to the stage's cold start (M δq̂ and the
         // force impulse at δq̂), kept for its warm starts.
         if !warm {
@@ -718,73 +744,117 @@ impl<const D: usize> Implicit<D> {
         let target = self.targets[which - 1];
         let mut it = 0;
         if rz.sqrt() > target {
-            cg.p.0.copy_from_slice(&cg.z.0);
-            cg.p.1.copy_from_slice(&cg.z.1);
+            for (i, c) in cg.grains.iter().enumerate() {
+                cg.p.0[i] = c.z;
+                cg.p.1[i] = c.zw;
+            }
             loop {
                 // Ap = (M + τ Gᵀ A G) p, matrix-free through the links' gather.
                 self.link_updates += self.on_links;
                 self.pass(Pass::Operator(&cg.p));
-                let out = &self.out;
-                let (mut pap_v, mut pap_w) = (0.0, 0.0);
-                for i in 0..n {
-                    let (f, t) = Self::gather(out, pairs, i);
-                    let (x, ap) = ((&cg.p.0[i], &cg.p.1[i]), (&mut cg.ap.0[i], &mut cg.ap.1[i]));
-                    *ap.0 = if fixed[i].0 { *x.0 } else { *x.0 * g.mass[i] - f * tau };
-                    for k in 0..3 {
-                        ap.1[k] = if fixed[i].1 { x.1[k] } else { x.1[k] * g.inertia[i] - t[k] * tau };
+                let (out, p) = (&self.out, &cg.p);
+                let pap = chunk_sums2(&mut cg.ap.0, &mut cg.ap.1, |first, av, aw| {
+                    let mut s = [0.0; 2];
+                    for (k, (apv, apw)) in av.iter_mut().zip(aw.iter_mut()).enumerate() {
+                        let i = first + k;
+                        let (f, t) = Self::gather(out, pairs, i);
+                        let (xv, xw) = (&p.0[i], &p.1[i]);
+                        *apv = if fixed[i].0 { *xv } else { *xv * g.mass[i] - f * tau };
+                        for k in 0..3 {
+                            apw[k] = if fixed[i].1 { xw[k] } else { xw[k] * g.inertia[i] - t[k] * tau };
+                        }
+                        s[0] += xv.dot(apv);
+                        s[1] += spin_dot(xw, apw);
                     }
-                    pap_v += x.0.dot(ap.0);
-                    pap_w += spin_dot(x.1, ap.1);
-                }
-                let alpha = rz / (pap_v + pap_w);
-                let (mut rz_v, mut rz_w) = (0.0, 0.0);
-                for i in 0..n {
-                    y.0[i] += cg.p.0[i] * alpha;
-                    cg.r.0[i] -= cg.ap.0[i] * alpha;
-                    for k in 0..3 {
-                        y.1[i][k] += cg.p.1[i][k] * alpha;
-                        cg.r.1[i][k] -= cg.ap.1[i][k] * alpha;
+                    s
+                });
+                let alpha = rz / (pap[0] + pap[1]);
+                let ap = &cg.ap;
+                let rz_new = chunk_sums(&mut cg.grains, |first, chunk| {
+                    let mut s = [0.0; 2];
+                    for (k, c) in chunk.iter_mut().enumerate() {
+                        let i = first + k;
+                        c.y += p.0[i] * alpha;
+                        c.r -= ap.0[i] * alpha;
+                        for k in 0..3 {
+                            c.yw[k] += p.1[i][k] * alpha;
+                            c.rw[k] -= ap.1[i][k] * alpha;
+                        }
+                        c.precondition();
+                        s[0] += c.r.dot(&c.z);
+                        s[1] += spin_dot(&c.rw, &c.zw);
                     }
-                    for k in 0..D {
-                        cg.z.0[i][k] = cg.r.0[i][k] / cg.diag.0[i * D + k];
-                    }
-                    for k in 0..3 {
-                        cg.z.1[i][k] = cg.r.1[i][k] / cg.diag.1[i * 3 + k];
-                    }
-                    rz_v += cg.r.0[i].dot(&cg.z.0[i]);
-                    rz_w += spin_dot(&cg.r.1[i], &cg.z.1[i]);
-                }
+                    s
+                });
                 it += 1;
-                let rz_new = rz_v + rz_w;
+                let rz_new = rz_new[0] + rz_new[1];
                 if rz_new.sqrt() <= target {
                     break;
                 }
                 if it >= MAX_ITERATIONS || !rz_new.is_finite() {
-                    cg.y = y;
                     self.cg = cg;
                     return Err(NotConverged { iterations: it, residual: rz_new.sqrt() / (scale + target / TOLERANCE).max(f64::MIN_POSITIVE) });
                 }
                 let beta = rz_new / rz;
                 rz = rz_new;
-                for i in 0..n {
-                    cg.p.0[i] = cg.z.0[i] + cg.p.0[i] * beta;
-                    for k in 0..3 {
-                        cg.p.1[i][k] = cg.z.1[i][k] + cg.p.1[i][k] * beta;
+                let grains = &cg.grains;
+                chunk_sums2(&mut cg.p.0, &mut cg.p.1, |first, pv, pw| {
+                    for (k, (pv, pw)) in pv.iter_mut().zip(pw.iter_mut()).enumerate() {
+                        let c = &grains[first + k];
+                        *pv = c.z + *pv * beta;
+                        for k in 0..3 {
+                            pw[k] = c.zw[k] + pw[k] * beta;
+                        }
                     }
-                }
+                    [0.0; 0]
+                });
             }
         }
         self.iterations += it as u64;
-        for i in 0..n {
-            self.dq.0[i] = self.hat.0[i] + y.0[i];
+        for (i, c) in cg.grains.iter().enumerate() {
+            self.dq.0[i] = self.hat.0[i] + c.y;
             for k in 0..3 {
-                self.dq.1[i][k] = self.hat.1[i][k] + y.1[i][k];
+                self.dq.1[i][k] = self.hat.1[i][k] + c.yw[k];
             }
         }
-        cg.y = y;
         self.cg = cg;
         Ok(())
     }
+}
+
+/// Grains per chunk of the CG's sums (about 10 chunks for `dem_heavy`).
+const CG_CHUNK: usize = 512;
+
+/// `f(first, chunk)` over fixed chunks of `items` (in parallel when many;
+/// below `SEQUENTIAL_BELOW` the whole slice is one chunk), and the sum of
+/// what it returns, added in chunk order.
+fn chunk_sums<T: Send, const K: usize>(items: &mut [T], f: impl Fn(usize, &mut [T]) -> [f64; K] + Sync + Send) -> [f64; K] {
+    if items.len() < crate::parallel::SEQUENTIAL_BELOW {
+        return f(0, items);
+    }
+    use rayon::prelude::*;
+    let parts: Vec<[f64; K]> = items.par_chunks_mut(CG_CHUNK).enumerate().map(|(c, chunk)| f(c * CG_CHUNK, chunk)).collect();
+    add_parts(&parts)
+}
+
+/// [`chunk_sums`] over two slices of one length.
+fn chunk_sums2<A: Send, B: Send, const K: usize>(a: &mut [A], b: &mut [B], f: impl Fn(usize, &mut [A], &mut [B]) -> [f64; K] + Sync + Send) -> [f64; K] {
+    if a.len() < crate::parallel::SEQUENTIAL_BELOW {
+        return f(0, a, b);
+    }
+    use rayon::prelude::*;
+    let parts: Vec<[f64; K]> = a.par_chunks_mut(CG_CHUNK).zip(b.par_chunks_mut(CG_CHUNK)).enumerate().map(|(c, (x, y))| f(c * CG_CHUNK, x, y)).collect();
+    add_parts(&parts)
+}
+
+fn add_parts<const K: usize>(parts: &[[f64; K]]) -> [f64; K] {
+    let mut s = [0.0; K];
+    for p in parts {
+        for k in 0..K {
+            s[k] += p[k];
+        }
+    }
+    s
 }
 
 /// p·q of two spins, in component order.
