@@ -97,6 +97,16 @@ pub fn any_mut2<A: Send, B: Send>(a: &mut [A], b: &mut [B], f: impl Fn(usize, &m
     }
 }
 
+/// [`any_mut`] over three slices of one length, item by item.
+pub fn any_mut3<A: Send, B: Send, C: Send>(a: &mut [A], b: &mut [B], c: &mut [C], f: impl Fn(usize, &mut A, &mut B, &mut C) -> bool + Sync + Send) -> bool {
+    assert!(a.len() == b.len() && a.len() == c.len());
+    if a.len() < SEQUENTIAL_BELOW {
+        a.iter_mut().zip(b.iter_mut()).zip(c.iter_mut()).enumerate().fold(false, |any, (i, ((x, y), z))| f(i, x, y, z) | any)
+    } else {
+        a.par_iter_mut().zip(b.par_iter_mut()).zip(c.par_iter_mut()).enumerate().with_min_len(256).map(|(i, ((x, y), z))| f(i, x, y, z)).reduce(|| false, |p, q| p | q)
+    }
+}
+
 /// Exclusive prefix sum of `counts` into `offsets` (length n + 1).
 pub fn prefix_sum(counts: &[usize], offsets: &mut Vec<usize>) {
     offsets.clear();

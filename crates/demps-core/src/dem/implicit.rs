@@ -65,7 +65,7 @@ use super::grains::Grains;
 use super::kinematics::{moment, spin_add, spin_cross, Spin};
 use super::material::PairLaw;
 use super::pairs::{PairList, PairSlot, Partner};
-use crate::parallel::{any_mut, any_mut2};
+use crate::parallel::{any_mut, any_mut2, any_mut3};
 use crate::vector::Vector;
 
 /// γ = 1 − 1/√2 of the L-stable two-stage SDIRK scheme.
@@ -161,6 +161,7 @@ pub struct Implicit<const D: usize> {
     base_v: Vec<Vector<D>>,
     base_w: Vec<Spin>,
     base1: Vec<Vector<D>>,
+    base2: Vec<Vector<D>>,
     /// Grains whose translation, rotation is fixed (infinite mass, inertia).
     fixed: Vec<(bool, bool)>,
     /// δq₀, δq̂, the stage's δq, and stage 1's δq.
@@ -347,10 +348,14 @@ impl<const D: usize> Implicit<D> {
         // The stages' normals from the base motion (the MPS path, or free
         // flight): most of a step's turning, so that one solve mostly does.
         self.stage_positions(g, &input.base, h);
-        // Stage 1's base motion, for its linearisation in the set-up pass.
+        // The stages' base motion, for their linearisation in the set-up
+        // pass (stage 1) and in stage 1's last pass (stage 2).
         let mut base1 = std::mem::take(&mut self.base1);
         base1.clear();
         base1.extend((0..n).map(|i| base_velocity(g, &input.base, i, GAMMA * h)));
+        let mut base2 = std::mem::take(&mut self.base2);
+        base2.clear();
+        base2.extend((0..n).map(|i| base_velocity(g, &input.base, i, h)));
         // The links at the start of the step, their stage geometry and
         // stage 1's linearisation: one pass, in parallel when many.
         let (base_v, base_w, at) = (&self.base_v, &self.base_w, &self.at);
@@ -427,7 +432,7 @@ impl<const D: usize> Implicit<D> {
                 self.guess.0.clone_from(&self.dq1.0);
                 self.guess.1.clone_from(&self.dq1.1);
             }
-            self.stage(g, pairs, laws, 1, tau, input.apply, warm, event == 0, &fixed)?;
+            self.stage(g, pairs, laws, 1, tau, input.apply, warm, event == 0, Some(&base2), &fixed)?;
             self.dq1.0.clone_from(&self.dq.0);
             self.dq1.1.clone_from(&self.dq.1);
             // Stage 2 from the extrapolation of stage 1.
@@ -440,11 +445,10 @@ impl<const D: usize> Implicit<D> {
                 }
                 self.hat.1[i] = w;
             }
-            self.set_base(g, &input.base, h);
             if warm {
                 std::mem::swap(&mut self.guess, &mut self.last2);
             }
-            self.stage(g, pairs, laws, 2, tau, input.apply, warm, false, &fixed)?;
+            self.stage(g, pairs, laws, 2, tau, input.apply, warm, true, None, &fixed)?;
             self.last2.0.clone_from(&self.dq.0);
             self.last2.1.clone_from(&self.dq.1);
             // One pass: the geometry at the end of the step (the distance
@@ -466,6 +470,7 @@ impl<const D: usize> Implicit<D> {
             }
         }
         self.fixed = fixed;
+        self.base2 = base2;
         // Deviations at the end: δq₂, and δx = h((1 − γ) δq₁ + γ δq₂).
         let mut out = StepOutput { dv: self.dq.0.clone(), dw: self.dq.1.clone(), dx: vec![Vector::zero(); n] };
         for i in 0..n {
@@ -511,9 +516,13 @@ impl<const D: usize> Implicit<D> {
     /// One stage: assemble, solve, check the active set; repeat until it
     /// settles. Leaves the stage's δq in `self.dq` and its D in d1 or d2.
     /// With `linearised`, the links already hold the stage's geometry and
-    /// `self.ops` its linearisation (the set-up pass made them).
+    /// `self.ops` its linearisation (the set-up pass or stage 1 made them).
+    /// With `next` (stage 1, the base velocities at stage 2), each pass
+    /// that checks the active set also linearises the links for stage 2, in
+    /// case it is the stage's last; a round after it takes stage 1's
+    /// geometry again.
     #[allow(clippy::too_many_arguments)]
-    fn stage(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, laws: &[PairLaw], which: usize, tau: f64, apply: bool, warm: bool, linearised: bool, fixed: &[(bool, bool)]) -> Result<(), NotConverged> {
+    fn stage(&mut self, g: &Grains<D>, pairs: &mut PairList<D>, laws: &[PairLaw], which: usize, tau: f64, apply: bool, warm: bool, linearised: bool, next: Option<&[Vector<D>]>, fixed: &[(bool, bool)]) -> Result<(), NotConverged> {
         let extrapolate = if which == 1 { 0.0 } else { (1.0 - GAMMA) / GAMMA };
         self.dq.0.clone_from(&self.hat.0);
         self.dq.1.clone_from(&self.hat.1);
@@ -527,7 +536,7 @@ impl<const D: usize> Implicit<D> {
                 let (bv, bw) = (&self.base_v, &self.base_w);
                 any_mut2(&mut self.links, &mut self.ops, |_, l, op| {
                     let law = &laws[l.law as usize];
-                    if round == 0 {
+                    if round == 0 || next.is_some() {
                         enter_stage(l, law, which, bv, bw);
                     }
                     *op = stage_op(l, law, which, tau, extrapolate);
@@ -546,8 +555,9 @@ impl<const D: usize> Implicit<D> {
             }
             // Forces from the solution, D of the stage, the active set; the
             // forces' output for the rebuild of δq.
-            let (dv, dw, ops) = (&self.dq.0, &self.dq.1, &self.ops);
-            let changed = any_mut2(&mut self.links, &mut self.out, |k, l, o| {
+            let (dv, dw, bw) = (&self.dq.0, &self.dq.1, &self.base_w);
+            let changed = any_mut3(&mut self.links, &mut self.out, &mut self.ops, |_, l, o, op| {
+                let law = &laws[l.law as usize];
                 let u = l.ub + link_velocity(l, dv, dw);
                 let d = l.d1 * extrapolate + u * tau;
                 l.u = u;
@@ -556,16 +566,21 @@ impl<const D: usize> Implicit<D> {
                 } else {
                     l.d2 = d;
                 }
-                if l.mode == Mode::Apart {
+                let changed = if l.mode == Mode::Apart {
                     l.f = Vector::zero();
                     *o = (Vector::zero(), [0.0; 3], [0.0; 3]);
-                    return false;
+                    false
+                } else {
+                    let ub = l.ub;
+                    let f = op.f0 + op.a(&(u - ub));
+                    let changed = settle(l, law, which, &f, &d, tau, &u, &ub, round);
+                    *o = op.output(&l.f);
+                    changed
+                };
+                if let Some(bv2) = next {
+                    enter_stage(l, law, 2, bv2, bw);
+                    *op = stage_op(l, law, 2, tau, (1.0 - GAMMA) / GAMMA);
                 }
-                let ub = l.ub;
-                let op = &ops[k];
-                let f = op.f0 + op.a(&(u - ub));
-                let changed = settle(l, &laws[l.law as usize], which, &f, &d, tau, &u, &ub, round);
-                *o = op.output(&l.f);
                 changed
             });
             // δq rebuilt from the forces (momentum to round-off).

@@ -118,9 +118,10 @@ impl LawTable {
     }
     #[inline]
     pub fn get(&self, a: u16, b: u16) -> &PairLaw {
-        &self.laws[self.index(a, b) as usize]
+        &self.laws[a as usize * self.n + b as usize]
     }
     /// The position of the law of materials a and b in [`Self::as_slice`].
+    #[inline]
     pub fn index(&self, a: u16, b: u16) -> u32 {
         (a as usize * self.n + b as usize) as u32
     }

@@ -749,7 +749,9 @@ fn two_disk_geometry<const D: usize>(xi: Vector<D>, ri: f64, xj: Vector<D>, rj: 
 }
 
 /// Geometry, relative contact-point velocity, and the law's forces for one
-/// candidate pair in one sub-step.
+/// candidate pair in one sub-step (inlined into the sub-step's pass: it
+/// runs 100 times per step for every candidate).
+#[inline(always)]
 fn evaluate_slot<const D: usize>(s: &mut PairSlot<D>, g: &Grains<D>, walls: &WallDisks<D>, planes: &[Plane<D>], laws: &LawTable, dt: f64) {
     let i = s.i as usize;
     let (geo, vj, wj, mj) = slot_geometry(s, g, walls, planes);
@@ -790,12 +792,14 @@ fn evaluate_slot<const D: usize>(s: &mut PairSlot<D>, g: &Grains<D>, walls: &Wal
 }
 
 /// The contact law of a candidate pair.
+#[inline]
 fn pair_law<'a, const D: usize>(g: &Grains<D>, walls: &WallDisks<D>, planes: &[Plane<D>], laws: &'a LawTable, s: &PairSlot<D>) -> &'a PairLaw {
     let (mi, mj) = pair_materials(g, walls, planes, s);
     laws.get(mi, mj)
 }
 
 /// The materials of a candidate pair's two sides.
+#[inline]
 fn pair_materials<const D: usize>(g: &Grains<D>, walls: &WallDisks<D>, planes: &[Plane<D>], s: &PairSlot<D>) -> (u16, u16) {
     let mi = g.material[s.i as usize];
     let mj = match s.partner {

@@ -126,6 +126,7 @@ pub fn bond<const D: usize>(key: u64, g: &ContactGeometry<D>, law: &PairLaw) -> 
 /// likewise; one that parts later keeps an error of up to ζ ω_n δt (the
 /// pull of its dashpot over the rest of an interval). With `no_tension`
 /// the force falls to zero continuously at parting and needs no weight.
+#[inline]
 pub fn evaluate<const D: usize>(
     state: &mut ContactState<D>,
     g: &ContactGeometry<D>,
