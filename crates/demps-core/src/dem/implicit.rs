@@ -157,7 +157,8 @@ impl<const D: usize> Link<D> {
 pub struct Implicit<const D: usize> {
     links: Vec<Link<D>>,
     /// Base motion of each grain at the current stage: velocity and spin;
-    /// the velocity at stage 1 for the set-up pass.
+    /// the velocity at stage 1 and at stage 2, for the passes that
+    /// linearise a stage before it starts.
     base_v: Vec<Vector<D>>,
     base_w: Vec<Spin>,
     base1: Vec<Vector<D>>,
