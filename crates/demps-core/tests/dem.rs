@@ -616,6 +616,51 @@ fn the_implicit_run_does_not_depend_on_its_candidate_list() {
     assert_eq!(wa, wb);
 }
 
+/// From 4096 grains on, the implicit step's CG runs its grain loops in
+/// parallel and adds their sums over fixed chunks of grains: a run gives
+/// the same bits on one thread and on two, and Σ m v stays to round-off.
+#[test]
+fn a_large_implicit_lump_gives_the_same_bits_on_one_and_two_threads() {
+    let (d, side) = (0.01, 38i32);
+    let mut pos = vec![];
+    for r in -(side - 1)..side {
+        for q in -(side - 1)..side {
+            if (q + r).abs() < side {
+                pos.push(Vector([d * (q as f64 + 0.5 * r as f64), d * (r as f64) * 3f64.sqrt() / 2.0]));
+            }
+        }
+    }
+    assert!(pos.len() >= 4096, "{} grains: the chunked path needs 4096", pos.len());
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut g = mud_grains(&pos);
+            for (i, v) in g.vel.iter_mut().enumerate() {
+                *v = Vector([0.05 * ((i * 7) as f64).sin(), 0.05 * ((i * 13) as f64).cos()]);
+                g.spin[i][2] = 5.0 * ((i * 3) as f64).sin();
+            }
+            let mut p = params(1, Vector::zero());
+            p.integrator = Integrator::Implicit;
+            let mut dem = Dem::new(g, WallDisks::default(), vec![], vec![ContactMaterial::mud()], p).unwrap();
+            dem.bond_touching(1e-6);
+            let p0 = dem.momentum().0;
+            let mut iterations = 0;
+            for _ in 0..5 {
+                iterations += dem.step(2.5e-4).unwrap().iterations;
+            }
+            assert!(iterations > 0, "the solves must iterate");
+            (dem.grains.pos.clone(), dem.grains.vel.clone(), dem.grains.spin.clone(), p0, dem.momentum().0)
+        })
+    };
+    let (x1, v1, w1, p0, p1) = run(1);
+    let (x2, v2, w2, _, _) = run(2);
+    assert_eq!(x1, x2);
+    assert_eq!(v1, v2);
+    assert_eq!(w1, w2);
+    let scale = 0.05 * pos.len() as f64 * 2650.0 * d * d;
+    assert!((p1 - p0).norm() < 1e-13 * scale, "Δp = {:?}", (p1 - p0).0);
+}
+
 /// The measured errors behind the tolerances above:
 /// `cargo test --release -p demps-core --test dem collision_error_table -- --ignored --nocapture`
 #[test]
