@@ -245,13 +245,7 @@ impl<const D: usize> Op<D> {
     /// u = G x.
     #[inline]
     fn velocity(&self, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
-        let i = self.i as usize;
-        let mut u = v[i] + spin_cross(&w[i], &(self.n * self.arm_i));
-        if self.j != u32::MAX {
-            let j = self.j as usize;
-            u -= v[j] + spin_cross(&w[j], &(self.n * (-self.arm_j)));
-        }
-        u
+        relative(self.i as usize, (self.j != NO_GRAIN).then_some(self.j as usize), &self.n, self.arm_i, self.arm_j, v, w)
     }
     /// A u.
     #[inline]
@@ -372,7 +366,7 @@ impl<const D: usize> Implicit<D> {
             } else if geo.overlap > 0.0 {
                 Mode::Fresh { phi: 0.0 }
             } else {
-                let u0 = relative(s.i as usize, j, &geo, base_v, base_w);
+                let u0 = relative(s.i as usize, j, &geo.normal, geo.arm_i, geo.arm_j, base_v, base_w);
                 let approach = u0.dot(&geo.normal) + input.dv0[s.i as usize].dot(&geo.normal) - j.map_or(0.0, |j| input.dv0[j].dot(&geo.normal));
                 if approach > 0.0 && geo.overlap + h * approach > 0.0 {
                     Mode::Fresh { phi: (-geo.overlap / (h * approach)).clamp(0.0, 1.0) }
@@ -879,11 +873,12 @@ fn spin_dot(p: &Spin, q: &Spin) -> f64 {
     p[0] * q[0] + p[1] * q[1] + p[2] * q[2]
 }
 
-/// u = G q of a pair with geometry `geo` for grain velocities and spins (v, w).
-fn relative<const D: usize>(i: usize, j: Option<usize>, geo: &ContactGeometry<D>, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
-    let mut u = v[i] + spin_cross(&w[i], &(geo.normal * geo.arm_i));
+/// u = G q of a pair (grain i, partner j, normal n, arms) for grain velocities and spins (v, w).
+#[inline]
+fn relative<const D: usize>(i: usize, j: Option<usize>, n: &Vector<D>, arm_i: f64, arm_j: f64, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
+    let mut u = v[i] + spin_cross(&w[i], &(*n * arm_i));
     if let Some(j) = j {
-        u -= v[j] + spin_cross(&w[j], &(geo.normal * (-geo.arm_j)));
+        u -= v[j] + spin_cross(&w[j], &(*n * (-arm_j)));
     }
     u
 }
@@ -891,12 +886,7 @@ fn relative<const D: usize>(i: usize, j: Option<usize>, geo: &ContactGeometry<D>
 /// u = G x of a link for grain velocities and spins (v, w) alone.
 #[inline]
 fn link_velocity<const D: usize>(l: &Link<D>, v: &[Vector<D>], w: &[Spin]) -> Vector<D> {
-    let i = l.i as usize;
-    let mut u = v[i] + spin_cross(&w[i], &(l.geo.normal * l.geo.arm_i));
-    if let Some(j) = l.partner() {
-        u -= v[j] + spin_cross(&w[j], &(l.geo.normal * (-l.geo.arm_j)));
-    }
-    u
+    relative(l.i as usize, l.partner(), &l.geo.normal, l.geo.arm_i, l.geo.arm_j, v, w)
 }
 
 /// Grain i's base velocity at the time t into the step.
